@@ -1,0 +1,46 @@
+#include "synthreg/camera.hpp"
+
+#include <cmath>
+
+#include "synthreg/error.hpp"
+
+namespace synthreg {
+
+void PinholeIntrinsics::validate(const std::string& where) const {
+  if (width <= 0 || height <= 0 || width > 16384 || height > 16384)
+    throw Error(where + ": image size " + std::to_string(width) + "x" + std::to_string(height) +
+                " must be between 1 and 16384");
+  for (const auto& [name, value] : {std::pair{"fx", fx}, {"fy", fy}, {"cx", cx}, {"cy", cy}})
+    if (!std::isfinite(value)) throw Error(where + ": " + name + " is not finite");
+  if (fx <= 0 || fy <= 0) throw Error(where + ": focal lengths must be positive");
+}
+
+const std::vector<CameraPreset>& camera_presets() {
+  // Nominal factory values; centred principal points follow the (W-1)/2 pixel-centre rule.
+  static const std::vector<CameraPreset> presets = {
+      {"kinect_v1", "Microsoft Kinect v1 / PrimeSense, 640x480, TUM RGB-D default intrinsics",
+       {640, 480, 525.0, 525.0, 319.5, 239.5}},
+      {"kinect_v2", "Microsoft Kinect v2 ToF depth camera, 512x424, ~70.6 x 60 deg FOV",
+       {512, 424, 365.0, 365.0, 255.5, 211.5}},
+      {"realsense_d435", "Intel RealSense D435 depth, 1280x720, ~87 x 58 deg FOV",
+       {1280, 720, 640.0, 640.0, 639.5, 359.5}},
+      {"realsense_d435_vga", "Intel RealSense D435 depth at 640x480",
+       {640, 480, 383.0, 383.0, 319.5, 239.5}},
+      {"azure_kinect_nfov", "Azure Kinect depth, NFOV unbinned 640x576",
+       {640, 576, 504.0, 504.0, 319.5, 287.5}},
+      {"primesense_qvga", "PrimeSense / Kinect v1 at 320x240",
+       {320, 240, 262.5, 262.5, 159.5, 119.5}},
+  };
+  return presets;
+}
+
+PinholeIntrinsics camera_preset(const std::string& name) {
+  std::string known;
+  for (const CameraPreset& p : camera_presets()) {
+    if (p.name == name) return p.intrinsics;
+    known += (known.empty() ? "" : ", ") + p.name;
+  }
+  throw Error("unknown camera preset '" + name + "' (known: " + known + ")");
+}
+
+}  // namespace synthreg

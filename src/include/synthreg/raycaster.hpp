@@ -1,0 +1,96 @@
+#pragma once
+// The Embree ray caster. One Embree scene (BVH) per Scene, built once and reused by every view;
+// queries are const and thread-safe. Embree stays behind a pImpl.
+//
+// Primary rays go in 8x8 tiles, each tile as four 16-wide coherent packets over 4x4 pixel
+// blocks, tiles in parallel. A single-ray path renders the same images (it is the reference
+// the tests compare against). Embree only decides which primitive a ray hits; the hit distance,
+// barycentrics and normals are then recomputed in double from the scene's vertices, so both
+// paths give identical buffers and depth is exact to float rounding.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "synthreg/camera.hpp"
+#include "synthreg/frame.hpp"
+#include "synthreg/scene.hpp"
+
+namespace synthreg {
+
+/// How `Frame::color` is computed from albedo. Both are view-independent: a surface point has
+/// the same colour in every view.
+enum class Shading : std::uint8_t {
+  kAlbedo,   ///< colour = albedo
+  kLambert,  ///< colour = albedo · (ambient + Σ max(0, n·l) · intensity) under fixed world lights
+};
+
+[[nodiscard]] const char* to_string(Shading shading);
+[[nodiscard]] Shading shading_from_string(const std::string& name);
+
+/// Fixed world-frame lights of the Lambert model (directions toward the light, +Y up).
+struct LambertLights {
+  float ambient = 0.35f;
+  Vec3f key_direction{0.3f, 1.0f, 0.2f};
+  float key_intensity = 0.55f;
+  Vec3f fill_direction{-0.5f, 0.4f, -0.7f};
+  float fill_intensity = 0.25f;
+};
+
+enum class RayPath : std::uint8_t { kPacket16, kSingle };
+
+struct RenderOptions {
+  Shading shading = Shading::kLambert;
+  LambertLights lights{};
+  RayPath path = RayPath::kPacket16;
+};
+
+/// A ray in world coordinates, for sensor models that cast their own rays.
+struct WorldRay {
+  Vec3d origin = Vec3d::Zero();
+  Vec3d direction = Vec3d::UnitZ();  ///< need not be unit; `t` is in units of its length
+  double t_near = 0.0;
+  double t_far = std::numeric_limits<double>::infinity();
+};
+
+struct WorldHit {
+  double t = 0.0;                    ///< hit distance along the ray in units of |direction|
+  std::uint32_t geometry = kNoHit;   ///< kNoHit: the ray escaped
+  std::uint32_t primitive = kNoHit;
+  std::uint16_t instance = 0;
+  Vec3d normal = Vec3d::Zero();      ///< world frame geometric normal, facing the ray origin
+  [[nodiscard]] bool hit() const { return geometry != kNoHit; }
+};
+
+class RayCaster {
+ public:
+  /// Builds the BVH. `threads` bounds the threads of the build and of every query (0 = all).
+  /// The scene must outlive the caster. Throws synthreg::Error if Embree fails.
+  explicit RayCaster(const Scene& scene, int threads = 0);
+  ~RayCaster();
+  RayCaster(const RayCaster&) = delete;
+  RayCaster& operator=(const RayCaster&) = delete;
+
+  /// Renders every buffer of `Frame` for a camera at `T_world_camera` (camera-to-world, OpenCV axes).
+  [[nodiscard]] Frame render(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera,
+                             const RenderOptions& options = {}) const;
+
+  /// Depth only, straight from Embree's float hit distance with packets: the throughput ceiling
+  /// the full render path is benchmarked against. `depth` is resized to width*height.
+  void render_depth_only(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera,
+                         std::vector<float>& depth) const;
+
+  /// Closest hits of arbitrary rays (single-ray queries in parallel, results in input order).
+  void intersect(std::span<const WorldRay> rays, std::span<WorldHit> hits) const;
+  /// Whether anything lies on each ray between t_near and t_far.
+  void occluded(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const;
+
+  [[nodiscard]] const Scene& scene() const;
+  [[nodiscard]] int threads() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace synthreg

@@ -1,0 +1,456 @@
+#include "synthreg/raycaster.hpp"
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+
+#include "synthreg/error.hpp"
+#include "synthreg/texture.hpp"
+
+namespace synthreg {
+
+const char* to_string(Shading shading) { return shading == Shading::kAlbedo ? "albedo" : "lambert"; }
+
+Shading shading_from_string(const std::string& name) {
+  if (name == "albedo") return Shading::kAlbedo;
+  if (name == "lambert") return Shading::kLambert;
+  throw Error("unknown shading model '" + name + "' (known: albedo, lambert)");
+}
+
+namespace {
+
+constexpr int kTile = 8;   // 8x8 pixel tiles, the unit of parallel work
+constexpr int kBlock = 4;  // 4x4 pixel blocks, one 16-wide packet each
+
+// Embree calls this from inside its own code: it must not throw. The first error is kept and
+// turned into a synthreg::Error by the caller once Embree has returned.
+struct ErrorLog {
+  std::mutex mutex;
+  std::string first;
+  bool failed = false;
+};
+
+void embree_error(void* user, RTCError code, const char* message) {
+  auto* log = static_cast<ErrorLog*>(user);
+  std::lock_guard lock(log->mutex);
+  if (log->failed) return;
+  log->failed = true;
+  log->first = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (message ? message : "");
+}
+
+// What a ray hit, resolved in double from the scene data (Embree only picks the primitive).
+struct Resolved {
+  double t = 0.0;
+  Vec3d normal_world = Vec3d::Zero();   // geometric, facing the ray origin
+  Vec3d shading_world = Vec3d::Zero();  // same side as normal_world
+  double b1 = 0.0, b2 = 0.0;            // barycentrics of vertices 1 and 2
+};
+
+}  // namespace
+
+struct RayCaster::Impl {
+  const Scene& scene;
+  int threads;
+  std::uint32_t sphere_geometry = kNoHit;
+  ErrorLog log;
+  RTCDevice device = nullptr;
+  RTCScene rtc = nullptr;
+  std::unique_ptr<tbb::task_arena> arena;
+
+  Impl(const Scene& s, int n) : scene(s), threads(n) {}
+  ~Impl() {
+    if (rtc) rtcReleaseScene(rtc);
+    if (device) rtcReleaseDevice(device);
+  }
+
+  void check(const char* what) {
+    std::lock_guard lock(log.mutex);
+    if (log.failed) throw Error(std::string("ray caster: ") + what + ": " + log.first);
+  }
+
+  void build();
+  [[nodiscard]] Resolved resolve(const Vec3d& o, const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float t_embree) const;
+  void shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len, const Mat3d& R_camera_world,
+                   std::uint32_t geom, std::uint32_t prim, float t_embree, const RenderOptions& options) const;
+
+  template <class F>
+  void run(F&& f) const {
+    arena->execute(std::forward<F>(f));
+  }
+};
+
+void RayCaster::Impl::build() {
+  const std::string config = threads > 0 ? "threads=" + std::to_string(threads) : std::string();
+  device = rtcNewDevice(config.empty() ? nullptr : config.c_str());
+  if (!device) throw Error("ray caster: cannot create an Embree device (error " + std::to_string(static_cast<int>(rtcGetDeviceError(nullptr))) + ")");
+  rtcSetDeviceErrorFunction(device, embree_error, &log);
+  rtc = rtcNewScene(device);
+  // ROBUST: watertight traversal, so exact depth images have no cracks along shared edges.
+  rtcSetSceneFlags(rtc, RTC_SCENE_FLAG_ROBUST);
+  rtcSetSceneBuildQuality(rtc, RTC_BUILD_QUALITY_MEDIUM);
+  check("creating the scene");
+
+  for (std::size_t m = 0; m < scene.meshes.size(); ++m) {
+    const Mesh& mesh = scene.meshes[m];
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // New (Embree-owned) buffers take care of the padding Embree's 16-byte loads need.
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                          3 * sizeof(float), std::max<std::size_t>(mesh.positions.size(), 1)));
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                               3 * sizeof(unsigned), mesh.triangle_count()));
+    check("allocating geometry buffers");
+    if (!v || (!idx && mesh.triangle_count() > 0)) throw Error("ray caster: out of memory for mesh '" + mesh.name + "'");
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i)
+      for (int k = 0; k < 3; ++k) v[3 * i + static_cast<std::size_t>(k)] = mesh.positions[i][k];
+    std::copy(mesh.indices.begin(), mesh.indices.end(), idx);
+    rtcCommitGeometry(geom);
+    const unsigned id = rtcAttachGeometry(rtc, geom);
+    rtcReleaseGeometry(geom);
+    if (id != m) throw Error("ray caster: unexpected Embree geometry id");
+  }
+  if (!scene.spheres.empty()) {
+    RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4,
+                                                          4 * sizeof(float), scene.spheres.size()));
+    check("allocating sphere buffers");
+    for (std::size_t i = 0; i < scene.spheres.size(); ++i) {
+      const Sphere& s = scene.spheres[i];
+      v[4 * i] = s.center.x();
+      v[4 * i + 1] = s.center.y();
+      v[4 * i + 2] = s.center.z();
+      v[4 * i + 3] = s.radius;
+    }
+    rtcCommitGeometry(geom);
+    sphere_geometry = rtcAttachGeometry(rtc, geom);
+    rtcReleaseGeometry(geom);
+  }
+  arena = std::make_unique<tbb::task_arena>(threads > 0 ? threads : int{tbb::task_arena::automatic});
+  arena->execute([&] { rtcCommitScene(rtc); });
+  check("building the BVH");
+}
+
+Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float t_embree) const {
+  Resolved r;
+  if (geom == sphere_geometry) {
+    const Sphere& s = scene.spheres[prim];
+    const Vec3d c = s.center.cast<double>();
+    const Vec3d oc = o - c;
+    const double a = d.squaredNorm(), b = oc.dot(d), cc = oc.squaredNorm() - double(s.radius) * double(s.radius);
+    const double disc = std::max(0.0, b * b - a * cc);
+    const double sq = std::sqrt(disc);
+    r.t = (-b - sq) / a;
+    if (r.t <= 0.0) r.t = (-b + sq) / a;  // origin inside the sphere
+    const Vec3d n = (o + r.t * d - c).normalized();
+    r.normal_world = n.dot(d) > 0 ? -n : n;
+    r.shading_world = r.normal_world;
+    return r;
+  }
+  const Mesh& mesh = scene.meshes[geom];
+  const std::uint32_t i0 = mesh.indices[3 * prim], i1 = mesh.indices[3 * prim + 1], i2 = mesh.indices[3 * prim + 2];
+  const Vec3d v0 = mesh.positions[i0].cast<double>();
+  const Vec3d e1 = mesh.positions[i1].cast<double>() - v0;
+  const Vec3d e2 = mesh.positions[i2].cast<double>() - v0;
+  // Möller–Trumbore in double: distance and barycentrics of the primitive Embree chose.
+  const Vec3d pvec = d.cross(e2);
+  const double det = e1.dot(pvec);
+  const Vec3d n_raw = e1.cross(e2);
+  if (std::abs(det) > 1e-300) {
+    const Vec3d tvec = o - v0;
+    const Vec3d qvec = tvec.cross(e1);
+    r.t = e2.dot(qvec) / det;
+    r.b1 = std::clamp(tvec.dot(pvec) / det, 0.0, 1.0);
+    r.b2 = std::clamp(d.dot(qvec) / det, 0.0, 1.0 - r.b1);
+  } else {
+    r.t = t_embree;
+  }
+  const bool back = n_raw.dot(d) > 0;
+  const double nn = n_raw.norm();
+  r.normal_world = nn > 0 ? Vec3d((back ? -n_raw : n_raw) / nn) : Vec3d(-d.normalized());
+  if (!mesh.normals.empty()) {
+    const double b0 = 1.0 - r.b1 - r.b2;
+    Vec3d s = b0 * mesh.normals[i0].cast<double>() + r.b1 * mesh.normals[i1].cast<double>() +
+              r.b2 * mesh.normals[i2].cast<double>();
+    const double sn = s.norm();
+    if (sn > 1e-12) {
+      s /= sn;
+      // Keep the shading normal on the side the camera sees, like the geometric one.
+      r.shading_world = s.dot(r.normal_world) < 0 ? -s : s;
+    } else {
+      r.shading_world = r.normal_world;
+    }
+  } else {
+    r.shading_world = r.normal_world;
+  }
+  return r;
+}
+
+void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len,
+                                  const Mat3d& R_camera_world, std::uint32_t geom, std::uint32_t prim, float t_embree,
+                                  const RenderOptions& options) const {
+  const Resolved r = resolve(o, d, geom, prim, t_embree);
+  frame.depth[i] = static_cast<float>(r.t);  // d has camera-frame z = 1, so t is the z-depth
+  frame.range[i] = static_cast<float>(r.t * dir_len);
+  frame.normal[i] = (R_camera_world * r.normal_world).normalized().cast<float>();
+  frame.shading_normal[i] = (R_camera_world * r.shading_world).normalized().cast<float>();
+  frame.geometry[i] = geom;
+  frame.primitive[i] = prim;
+
+  Vec4f base(1.f, 1.f, 1.f, 1.f);
+  Eigen::Vector2f uv(0.f, 0.f);
+  int material = -1;
+  if (geom == sphere_geometry) {
+    const Sphere& s = scene.spheres[prim];
+    frame.instance[i] = s.instance_id;
+    material = s.material;
+  } else {
+    const Mesh& mesh = scene.meshes[geom];
+    frame.instance[i] = mesh.instance_id;
+    material = mesh.material;
+    const std::uint32_t i0 = mesh.indices[3 * prim], i1 = mesh.indices[3 * prim + 1], i2 = mesh.indices[3 * prim + 2];
+    const auto b1 = static_cast<float>(r.b1), b2 = static_cast<float>(r.b2), b0 = 1.f - b1 - b2;
+    const int set = material >= 0 ? scene.materials[static_cast<std::size_t>(material)].texcoord : 0;
+    const auto& uvs = (set == 1 && !mesh.uv1.empty()) ? mesh.uv1 : mesh.uv0;
+    if (!uvs.empty()) uv = b0 * uvs[i0] + b1 * uvs[i1] + b2 * uvs[i2];
+    if (!mesh.colors.empty()) base = (b0 * mesh.colors[i0] + b1 * mesh.colors[i1] + b2 * mesh.colors[i2]);
+  }
+  if (material >= 0) {
+    const Material& mat = scene.materials[static_cast<std::size_t>(material)];
+    base = base.cwiseProduct(mat.base_color);
+    if (mat.base_color_texture >= 0)
+      base = base.cwiseProduct(sample_texture(scene.textures[static_cast<std::size_t>(mat.base_color_texture)], uv));
+  }
+  frame.uv[i] = uv;
+  const Vec3f albedo = base.head<3>().cwiseMax(0.f);
+  frame.albedo[i] = albedo;
+  if (options.shading == Shading::kAlbedo) {
+    frame.color[i] = albedo;
+  } else {
+    const Vec3f n = r.shading_world.cast<float>();
+    const LambertLights& l = options.lights;
+    const float light = l.ambient + l.key_intensity * std::max(0.f, n.dot(l.key_direction.normalized())) +
+                        l.fill_intensity * std::max(0.f, n.dot(l.fill_direction.normalized()));
+    frame.color[i] = albedo * light;
+  }
+}
+
+void Frame::resize(int w, int h) {
+  width = w;
+  height = h;
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+  depth.assign(n, 0.f);
+  range.assign(n, 0.f);
+  normal.assign(n, Vec3f::Zero());
+  shading_normal.assign(n, Vec3f::Zero());
+  instance.assign(n, 0);
+  geometry.assign(n, kNoHit);
+  primitive.assign(n, kNoHit);
+  uv.assign(n, Eigen::Vector2f::Zero());
+  albedo.assign(n, Vec3f::Zero());
+  color.assign(n, Vec3f::Zero());
+}
+
+RayCaster::RayCaster(const Scene& scene, int threads) : impl_(std::make_unique<Impl>(scene, threads)) {
+  if (threads < 0) throw Error("ray caster: thread count must be >= 0");
+  impl_->build();
+}
+
+RayCaster::~RayCaster() = default;
+
+const Scene& RayCaster::scene() const { return impl_->scene; }
+int RayCaster::threads() const { return impl_->threads; }
+
+namespace {
+
+struct CameraRays {
+  Vec3d origin;
+  Mat3d R_world_camera;
+  Mat3d R_camera_world;
+  const PinholeIntrinsics& k;
+  [[nodiscard]] Vec3d camera_dir(int u, int v) const { return k.ray_z1(u, v); }
+};
+
+CameraRays camera_rays(const PinholeIntrinsics& k, const Mat4d& T_world_camera) {
+  k.validate("camera intrinsics");
+  if (!T_world_camera.allFinite()) throw Error("camera pose is not finite");
+  const Mat3d R = T_world_camera.topLeftCorner<3, 3>();
+  return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose(), k};
+}
+
+void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u0, int v0) {
+  for (int j = 0; j < 16; ++j) {
+    const int u = u0 + j % kBlock, v = v0 + j / kBlock;
+    valid[j] = (u < cam.k.width && v < cam.k.height) ? -1 : 0;
+    const Vec3d d = cam.R_world_camera * cam.camera_dir(u, v);
+    rh.ray.org_x[j] = static_cast<float>(cam.origin.x());
+    rh.ray.org_y[j] = static_cast<float>(cam.origin.y());
+    rh.ray.org_z[j] = static_cast<float>(cam.origin.z());
+    rh.ray.dir_x[j] = static_cast<float>(d.x());
+    rh.ray.dir_y[j] = static_cast<float>(d.y());
+    rh.ray.dir_z[j] = static_cast<float>(d.z());
+    rh.ray.tnear[j] = 0.f;
+    rh.ray.tfar[j] = std::numeric_limits<float>::infinity();
+    rh.ray.time[j] = 0.f;
+    rh.ray.mask[j] = 0xFFFFFFFFu;
+    rh.ray.id[j] = static_cast<unsigned>(j);
+    rh.ray.flags[j] = 0;
+    rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID[j] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
+  }
+}
+
+RTCRayHit single_ray(const Vec3d& o, const Vec3d& d, double t_near, double t_far) {
+  RTCRayHit rh{};
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = static_cast<float>(t_near);
+  rh.ray.tfar = std::isfinite(t_far) ? static_cast<float>(t_far) : std::numeric_limits<float>::infinity();
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
+int tile_count(int size) { return (size + kTile - 1) / kTile; }
+
+}  // namespace
+
+Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options) const {
+  const CameraRays cam = camera_rays(k, T_world_camera);
+  Frame frame;
+  frame.resize(k.width, k.height);
+  const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
+  const Impl& impl = *impl_;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, tiles), [&](const tbb::blocked_range<int>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      for (int tile = range.begin(); tile != range.end(); ++tile) {
+        const int tu = (tile % tiles_x) * kTile, tv = (tile / tiles_x) * kTile;
+        if (options.path == RayPath::kSingle) {
+          for (int v = tv; v < std::min(tv + kTile, k.height); ++v)
+            for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {
+              const Vec3d dc = cam.camera_dir(u, v);
+              const Vec3d d = cam.R_world_camera * dc;
+              RTCRayHit rh = single_ray(cam.origin, d, 0.0, std::numeric_limits<double>::infinity());
+              rtcIntersect1(impl.rtc, &ctx, &rh);
+              if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
+                impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
+                                 rh.hit.primID, rh.ray.tfar, options);
+            }
+          continue;
+        }
+        for (int b = 0; b < 4; ++b) {
+          const int u0 = tu + (b % 2) * kBlock, v0 = tv + (b / 2) * kBlock;
+          if (u0 >= k.width || v0 >= k.height) continue;
+          alignas(64) RTCRayHit16 rh;
+          alignas(64) int valid[16];
+          fill_packet(rh, valid, cam, u0, v0);
+          rtcIntersect16(valid, impl.rtc, &ctx, &rh);
+          for (int j = 0; j < 16; ++j) {
+            if (!valid[j] || rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) continue;
+            const int u = u0 + j % kBlock, v = v0 + j / kBlock;
+            const Vec3d dc = cam.camera_dir(u, v);
+            impl.shade_pixel(frame, frame.index(u, v), cam.origin, cam.R_world_camera * dc, dc.norm(), cam.R_camera_world,
+                             rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j], options);
+          }
+        }
+      }
+    });
+  });
+  impl_->check("rendering");
+  return frame;
+}
+
+void RayCaster::render_depth_only(const PinholeIntrinsics& k, const Mat4d& T_world_camera, std::vector<float>& depth) const {
+  const CameraRays cam = camera_rays(k, T_world_camera);
+  depth.assign(k.pixel_count(), 0.f);
+  const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
+  const Impl& impl = *impl_;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, tiles), [&](const tbb::blocked_range<int>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      for (int tile = range.begin(); tile != range.end(); ++tile) {
+        const int tu = (tile % tiles_x) * kTile, tv = (tile / tiles_x) * kTile;
+        for (int b = 0; b < 4; ++b) {
+          const int u0 = tu + (b % 2) * kBlock, v0 = tv + (b / 2) * kBlock;
+          if (u0 >= k.width || v0 >= k.height) continue;
+          alignas(64) RTCRayHit16 rh;
+          alignas(64) int valid[16];
+          fill_packet(rh, valid, cam, u0, v0);
+          rtcIntersect16(valid, impl.rtc, &ctx, &rh);
+          for (int j = 0; j < 16; ++j)
+            if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)
+              depth[static_cast<std::size_t>(v0 + j / kBlock) * static_cast<std::size_t>(k.width) +
+                    static_cast<std::size_t>(u0 + j % kBlock)] = rh.ray.tfar[j];
+        }
+      }
+    });
+  });
+  impl_->check("rendering depth");
+}
+
+void RayCaster::intersect(std::span<const WorldRay> rays, std::span<WorldHit> hits) const {
+  if (hits.size() != rays.size()) throw Error("ray caster: intersect needs one hit slot per ray");
+  const Impl& impl = *impl_;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rays.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        const WorldRay& ray = rays[i];
+        WorldHit& hit = hits[i];
+        hit = WorldHit{};
+        if (!ray.origin.allFinite() || !ray.direction.allFinite() || ray.direction.squaredNorm() == 0.0) continue;
+        RTCRayHit rh = single_ray(ray.origin, ray.direction, ray.t_near, ray.t_far);
+        rtcIntersect1(impl.rtc, &ctx, &rh);
+        if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
+        const Resolved r = impl.resolve(ray.origin, ray.direction, rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
+        hit.t = r.t;
+        hit.geometry = rh.hit.geomID;
+        hit.primitive = rh.hit.primID;
+        hit.normal = r.normal_world;
+        hit.instance = rh.hit.geomID == impl.sphere_geometry ? impl.scene.spheres[rh.hit.primID].instance_id
+                                                              : impl.scene.meshes[rh.hit.geomID].instance_id;
+      }
+    });
+  });
+  impl_->check("intersecting rays");
+}
+
+void RayCaster::occluded(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const {
+  if (blocked.size() != rays.size()) throw Error("ray caster: occluded needs one slot per ray");
+  const Impl& impl = *impl_;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rays.size(), 256), [&](const tbb::blocked_range<std::size_t>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      for (std::size_t i = range.begin(); i != range.end(); ++i) {
+        const WorldRay& ray = rays[i];
+        if (!ray.origin.allFinite() || !ray.direction.allFinite() || ray.direction.squaredNorm() == 0.0) {
+          blocked[i] = 0;
+          continue;
+        }
+        RTCRay r = single_ray(ray.origin, ray.direction, ray.t_near, ray.t_far).ray;
+        rtcOccluded1(impl.rtc, &ctx, &r);
+        blocked[i] = r.tfar < 0.f ? 1 : 0;  // Embree sets tfar = -inf when something is hit
+      }
+    });
+  });
+  impl_->check("occlusion rays");
+}
+
+}  // namespace synthreg

@@ -1,0 +1,64 @@
+#include "test_support.hpp"
+
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <unistd.h>
+
+namespace synthreg::test {
+
+TempDir::TempDir(const std::string& tag) {
+  static std::atomic<int> counter{0};
+  path_ = std::filesystem::temp_directory_path() /
+          ("synthreg_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  std::filesystem::remove_all(path_);
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
+
+Scene make_plane_scene(double z, double half) {
+  Scene scene;
+  Mesh mesh;
+  mesh.name = "plane";
+  const auto h = static_cast<float>(half);
+  const auto zf = static_cast<float>(z);
+  mesh.positions = {{-h, -h, zf}, {h, -h, zf}, {h, h, zf}, {-h, h, zf}};
+  mesh.uv0 = {{0.f, 0.f}, {1.f, 0.f}, {1.f, 1.f}, {0.f, 1.f}};
+  mesh.indices = {0, 2, 1, 0, 3, 2};
+  mesh.instance_id = 1;
+  scene.meshes.push_back(std::move(mesh));
+  scene.instance_names.push_back("plane");
+  return scene;
+}
+
+Scene make_sphere_scene(const Vec3d& c, double r, int rings, int segments) {
+  Scene scene;
+  Mesh mesh;
+  mesh.name = "sphere";
+  for (int i = 0; i <= rings; ++i) {
+    const double theta = std::numbers::pi * i / rings;
+    for (int j = 0; j <= segments; ++j) {
+      const double phi = 2.0 * std::numbers::pi * j / segments;
+      const Vec3d n(std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi));
+      mesh.positions.push_back((c + r * n).cast<float>());
+      mesh.normals.push_back(n.cast<float>());
+    }
+  }
+  const auto row = static_cast<std::uint32_t>(segments + 1);
+  for (std::uint32_t i = 0; i < static_cast<std::uint32_t>(rings); ++i) {
+    for (std::uint32_t j = 0; j < static_cast<std::uint32_t>(segments); ++j) {
+      const std::uint32_t a = i * row + j, b = a + row;
+      mesh.indices.insert(mesh.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
+    }
+  }
+  mesh.instance_id = 1;
+  scene.meshes.push_back(std::move(mesh));
+  scene.instance_names.push_back("sphere");
+  return scene;
+}
+
+}  // namespace synthreg::test

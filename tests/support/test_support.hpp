@@ -1,0 +1,29 @@
+#pragma once
+// Helpers shared by the tests: temporary folders and small procedural scenes.
+#include <filesystem>
+#include <string>
+
+#include "synthreg/scene.hpp"
+
+namespace synthreg::test {
+
+/// A fresh empty folder under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag);
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  [[nodiscard]] const std::filesystem::path& path() const { return path_; }
+  [[nodiscard]] std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+/// Axis-aligned quad z = `z` spanning [-half, half]^2 in x and y, facing -z, instance 1.
+[[nodiscard]] Scene make_plane_scene(double z, double half);
+/// UV sphere of radius r centred at c with `rings` x `segments` triangles, instance 1.
+[[nodiscard]] Scene make_sphere_scene(const Vec3d& c, double r, int rings, int segments);
+
+}  // namespace synthreg::test
