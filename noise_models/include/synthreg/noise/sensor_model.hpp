@@ -1,0 +1,50 @@
+#pragma once
+// One interface for every sensor model. A model receives the exact frame, the ray caster (it
+// may cast its own rays: projector rays, sub-pixel rays) and the keys of the random generator,
+// and returns the measurement with a validity mask. A model is a pure function of its inputs:
+// the same frame, view and seed give the same measurement on any thread count.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "synthreg/camera.hpp"
+#include "synthreg/frame.hpp"
+#include "synthreg/raycaster.hpp"
+
+namespace synthreg {
+
+struct SensorContext {
+  const RayCaster& caster;
+  const PinholeIntrinsics& intrinsics;
+  Mat4d T_world_camera;
+  std::uint64_t seed = 0;
+  std::uint32_t view = 0;
+};
+
+struct Measurement {
+  std::vector<float> depth;          ///< z-depth in metres, 0 where invalid
+  std::vector<std::uint8_t> valid;   ///< 1 = measured
+  std::vector<Vec3f> color;          ///< linear RGB as the colour camera sees it
+};
+
+class SensorModel {
+ public:
+  virtual ~SensorModel() = default;
+  [[nodiscard]] virtual std::string name() const = 0;
+  /// Every parameter with its value, as written to dataset.json.
+  [[nodiscard]] virtual nlohmann::json parameters() const = 0;
+  [[nodiscard]] virtual Measurement measure(const Frame& exact, const SensorContext& context) const = 0;
+};
+
+using SensorParams = std::map<std::string, std::string>;
+
+/// Creates a model by name (`ideal`, `gaussian`) with `key=value` overrides of its preset.
+/// Throws synthreg::Error for an unknown model, an unknown key or a bad value.
+[[nodiscard]] std::unique_ptr<SensorModel> make_sensor_model(const std::string& name, const SensorParams& params = {});
+[[nodiscard]] std::vector<std::string> sensor_model_names();
+
+}  // namespace synthreg
