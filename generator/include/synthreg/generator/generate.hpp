@@ -1,0 +1,73 @@
+#pragma once
+// The capture loop and the dataset writer: scene + rig + sensor -> dataset folder (format v1,
+// DESIGN.md). In memory, `capture_view` gives the same exact frame and measurement that the
+// files hold, so tests and other modules can make fixtures without touching disk.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "synthreg/camera.hpp"
+#include "synthreg/generator/rig.hpp"
+#include "synthreg/noise/sensor_model.hpp"
+#include "synthreg/ply.hpp"
+#include "synthreg/raycaster.hpp"
+#include "synthreg/scene.hpp"
+
+namespace synthreg {
+
+inline constexpr int kDatasetFormatVersion = 1;
+inline constexpr double kDepthPngScale = 1000.0;  ///< depth PNG units per metre (millimetres)
+
+struct CapturedView {
+  Mat4d T_world_camera;
+  Frame exact;
+  Measurement measured;
+};
+
+[[nodiscard]] CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k,
+                                        const Mat4d& T_world_camera, const RenderOptions& render, std::uint64_t seed,
+                                        std::uint32_t view);
+
+/// The simulated measurement as a camera-frame cloud (x y z, exact geometric normal, sRGB colour),
+/// valid pixels in raster order.
+[[nodiscard]] PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& view);
+
+struct GenerateOptions {
+  std::filesystem::path scene;               ///< empty = the bundled default scene
+  std::filesystem::path output;
+  LoadOptions load;
+  PinholeIntrinsics intrinsics;
+  std::string camera = "kinect_v1";          ///< preset name, or "custom"
+  RigSpec rig;
+  std::string sensor = "ideal";
+  SensorParams sensor_params;
+  RenderOptions render;
+  std::uint64_t seed = 0;
+  int threads = 0;                           ///< 0 = all cores; never changes the output
+  bool overwrite = false;
+  std::vector<std::string> command_line;     ///< recorded in dataset.json (output and threads elided)
+  std::function<void(int done, int total)> progress;  ///< called after each view is written
+};
+
+struct GenerateSummary {
+  std::filesystem::path output;
+  std::filesystem::path scene;
+  std::size_t triangles = 0;
+  int views = 0;
+  double mean_valid_fraction = 0.0;
+  double min_depth = 0.0, max_depth = 0.0;
+  double seconds_load = 0.0, seconds_bvh = 0.0, seconds_render = 0.0, seconds_write = 0.0, seconds_total = 0.0;
+  std::vector<std::string> warnings;
+};
+
+/// The bundled default scene (room.gltf): $SYNTHREG_SCENE_DIR, the build tree, then the install tree.
+[[nodiscard]] std::filesystem::path default_scene_path();
+
+/// Loads, renders and writes a whole dataset. Output is atomic: written into a temporary
+/// sibling folder and renamed into place; on any error nothing is left behind. An existing
+/// output folder is an error unless `overwrite`. Throws synthreg::Error.
+GenerateSummary generate_dataset(const GenerateOptions& options);
+
+}  // namespace synthreg

@@ -1,0 +1,169 @@
+#include "synthreg/generator/rig.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "synthreg/error.hpp"
+#include "synthreg/pose_io.hpp"
+#include "synthreg/rng.hpp"
+
+namespace synthreg {
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+const Vec3d kUp(0.0, 1.0, 0.0);
+
+struct Frame3 {
+  Vec3d center;
+  double bounding_radius;
+};
+
+Frame3 scene_frame(const Scene& scene) {
+  const Aabb box = scene.bounds();
+  if (box.empty()) throw Error("rig: the scene is empty");
+  return {box.center(), std::max(0.5 * box.extent().norm(), 1e-3)};
+}
+
+double fit_distance(double bounding_radius, const PinholeIntrinsics& k) {
+  const double half_fov = std::min(std::atan2(0.5 * k.width, k.fx), std::atan2(0.5 * k.height, k.fy));
+  return bounding_radius / std::sin(half_fov);
+}
+
+// Shrinks `radius` so that every camera direction (unit vectors from the centre) stays inside
+// whatever encloses the centre: 60 % of the nearest enclosing hit.
+double enclosure_radius(const RayCaster& caster, const Vec3d& center, const std::vector<Vec3d>& directions, double radius) {
+  std::vector<WorldRay> rays;
+  for (const Vec3d& d : directions) rays.push_back({center, d, 0.0, radius});
+  std::vector<WorldHit> hits(rays.size());
+  caster.intersect(rays, hits);
+  double nearest = radius;
+  int enclosed = 0;
+  for (const WorldHit& h : hits)
+    if (h.hit()) {
+      ++enclosed;
+      nearest = std::min(nearest, h.t);
+    }
+  // Only an enclosure if most directions are blocked; a single object in the way is not one.
+  if (enclosed * 4 < static_cast<int>(hits.size()) * 3) return radius;
+  return std::max(0.6 * nearest, 0.05);
+}
+
+std::vector<Mat4d> ring(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, nlohmann::json& desc) {
+  const Frame3 f = scene_frame(caster.scene());
+  const double extent_y = caster.scene().bounds().extent().y();
+  const double height = spec.height_given ? spec.height : 0.25 * extent_y;
+  std::vector<Vec3d> dirs;
+  for (int i = 0; i < spec.views; ++i) {
+    const double a = 2.0 * kPi * i / spec.views;
+    dirs.emplace_back(std::cos(a), 0.0, std::sin(a));
+  }
+  double radius = spec.radius;
+  bool inside = false;
+  if (radius <= 0.0) {
+    radius = fit_distance(f.bounding_radius, k);
+    const double r = enclosure_radius(caster, f.center + Vec3d(0, height, 0), dirs, radius);
+    inside = r < radius;
+    radius = r;
+  }
+  std::vector<Mat4d> poses;
+  for (const Vec3d& d : dirs) {
+    const Vec3d eye = f.center + radius * d + Vec3d(0, height, 0);
+    poses.push_back(look_at(eye, f.center, kUp));
+  }
+  desc["radius"] = radius;
+  desc["height"] = height;
+  desc["center"] = {f.center.x(), f.center.y(), f.center.z()};
+  desc["inside_enclosure"] = inside;
+  return poses;
+}
+
+std::vector<Mat4d> sphere(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, nlohmann::json& desc) {
+  const Frame3 f = scene_frame(caster.scene());
+  // Fibonacci lattice (González 2010): near-uniform directions for any count.
+  std::vector<Vec3d> dirs;
+  const double golden = kPi * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < spec.views; ++i) {
+    const double y = 1.0 - 2.0 * (i + 0.5) / spec.views;
+    const double r = std::sqrt(std::max(0.0, 1.0 - y * y));
+    dirs.emplace_back(r * std::cos(golden * i), y, r * std::sin(golden * i));
+  }
+  double radius = spec.radius;
+  if (radius <= 0.0) radius = enclosure_radius(caster, f.center, dirs, fit_distance(f.bounding_radius, k));
+  std::vector<Mat4d> poses;
+  for (const Vec3d& d : dirs) poses.push_back(look_at(f.center + radius * d, f.center, kUp));
+  desc["radius"] = radius;
+  desc["center"] = {f.center.x(), f.center.y(), f.center.z()};
+  return poses;
+}
+
+// A hand-held-like path: an arc around the scene with low-frequency wobble in radius, height
+// and gaze, seeded so that it is reproducible. The wobble is a sum of three sines per channel
+// with seeded phases, so position and orientation are smooth in the view index.
+std::vector<Mat4d> path(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed,
+                        nlohmann::json& desc) {
+  RigSpec ring_spec = spec;
+  nlohmann::json ring_desc;
+  ring_spec.views = 16;
+  (void)ring(ring_spec, caster, k, ring_desc);
+  const double radius = ring_desc["radius"].get<double>();
+  const double height = ring_desc["height"].get<double>();
+  const Frame3 f = scene_frame(caster.scene());
+  const KeyedRng rng(seed, 0, RngStream::kRig);
+  auto wobble = [&](int channel, double s) {
+    double w = 0.0;
+    for (int h = 1; h <= 3; ++h)
+      w += std::sin(2.0 * kPi * (h * s + rng.uniform(static_cast<std::uint64_t>(channel), static_cast<std::uint32_t>(h)))) / h;
+    return w / 1.8333;  // normalised so |w| <= 1
+  };
+  std::vector<Mat4d> poses;
+  const double arc = spec.arc_deg * kPi / 180.0;
+  for (int i = 0; i < spec.views; ++i) {
+    const double s = spec.views > 1 ? static_cast<double>(i) / (spec.views - 1) : 0.0;
+    const double a = arc * s;
+    const double r = radius * (1.0 + 0.1 * wobble(0, s));
+    const Vec3d eye = f.center + Vec3d(r * std::cos(a), height + 0.05 * f.bounding_radius * wobble(1, s), r * std::sin(a));
+    const Vec3d gaze = f.center + 0.1 * f.bounding_radius * Vec3d(wobble(2, s), wobble(3, s), wobble(4, s));
+    poses.push_back(look_at(eye, gaze, kUp));
+  }
+  desc["radius"] = radius;
+  desc["height"] = height;
+  desc["arc_deg"] = spec.arc_deg;
+  return poses;
+}
+
+std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
+  if (spec.file.empty()) throw Error("rig 'file' needs a pose file (--poses)");
+  desc["file"] = spec.file.string();
+  if (spec.file.extension() == ".log") return read_log(spec.file);
+  std::vector<Mat4d> poses;
+  for (const StampedPose& p : read_tum(spec.file)) poses.push_back(p.T_world_camera);
+  return poses;
+}
+
+}  // namespace
+
+Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed) {
+  if (spec.kind != "file" && (spec.views < 1 || spec.views > 100000))
+    throw Error("rig: --views must be between 1 and 100000 (got " + std::to_string(spec.views) + ")");
+  if (!std::isfinite(spec.radius) || spec.radius < 0) throw Error("rig: --radius must be a finite number >= 0");
+  if (!std::isfinite(spec.height)) throw Error("rig: --height must be finite");
+  Rig rig;
+  rig.description["kind"] = spec.kind;
+  if (spec.kind == "ring")
+    rig.T_world_camera = ring(spec, caster, k, rig.description);
+  else if (spec.kind == "sphere")
+    rig.T_world_camera = sphere(spec, caster, k, rig.description);
+  else if (spec.kind == "path")
+    rig.T_world_camera = path(spec, caster, k, seed, rig.description);
+  else if (spec.kind == "file")
+    rig.T_world_camera = from_file(spec, rig.description);
+  else
+    throw Error("unknown rig '" + spec.kind + "' (known: ring, sphere, path, file)");
+  if (rig.T_world_camera.empty()) throw Error("rig: no poses");
+  rig.description["views"] = rig.T_world_camera.size();
+  return rig;
+}
+
+}  // namespace synthreg

@@ -1,0 +1,153 @@
+// synthgen: mesh scene -> dataset with exact ground truth (DESIGN.md, dataset format v1).
+#include <CLI/CLI.hpp>
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+
+#include "synthreg/error.hpp"
+#include "synthreg/generator/generate.hpp"
+
+namespace {
+
+// The recorded command line omits the output folder and the thread count: neither changes the
+// dataset's content, and leaving them in would make identical datasets differ by their manifest.
+std::vector<std::string> recorded_command_line(int argc, char** argv) {
+  std::vector<std::string> out{"synthgen"};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    for (const char* flag : {"-o", "--output", "--threads", "-j"}) {
+      if (a == flag) {
+        out.push_back(a);
+        out.push_back("<elided>");
+        ++i;
+        goto next;
+      }
+      if (a.rfind(std::string(flag) + "=", 0) == 0) {
+        out.push_back(std::string(flag) + "=<elided>");
+        goto next;
+      }
+    }
+    out.push_back(a);
+  next:;
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1).\n"
+               "With no scene it renders the bundled default scene (room.gltf)."};
+  app.set_version_flag("--version", std::string("synthgen ") + SYNTHREG_VERSION);
+  app.get_formatter()->column_width(38);
+
+  synthreg::GenerateOptions opt;
+  std::string scene, output = "dataset", camera = "kinect_v1", shading = "lambert";
+  std::vector<std::string> sensor_params;
+  double fx = 0, fy = 0, cx = -1, cy = -1;
+  int width = 0, height = 0;
+  bool quiet = false, list_cameras = false;
+
+  app.add_option("scene", scene, "Scene file: .gltf/.glb (tinygltf) or OBJ, PLY, STL, DAE, FBX... (assimp)");
+  app.add_option("-o,--output", output, "Output dataset folder (refused if it exists, unless --overwrite)")->capture_default_str();
+  app.add_option("--views", opt.rig.views, "Number of views (ring, sphere, path)")->capture_default_str();
+  app.add_option("--rig", opt.rig.kind, "Camera rig: ring | sphere | path | file")
+      ->check(CLI::IsMember({"ring", "sphere", "path", "file"}))
+      ->capture_default_str();
+  app.add_option("--poses", opt.rig.file, "Pose file for --rig file: TUM (.txt) or Redwood/Open3D (.log), camera-to-world")
+      ->check(CLI::ExistingFile);
+  app.add_option("--rig-radius", opt.rig.radius, "Ring/sphere/path radius in metres (0 = fit the scene in view)")->capture_default_str();
+  auto* rig_height = app.add_option("--rig-height", opt.rig.height,
+                                    "Ring/path camera height above the scene's box centre, metres (default: a quarter of the scene's height)");
+  app.add_option("--arc", opt.rig.arc_deg, "Path rig: arc of the trajectory in degrees")->capture_default_str();
+  app.add_option("--camera", camera, "Intrinsics preset (see --list-cameras)")->capture_default_str();
+  app.add_option("--width", width, "Image width in pixels (overrides the preset; 0 = preset)");
+  app.add_option("--height", height, "Image height in pixels (overrides the preset; 0 = preset)");
+  app.add_option("--fx", fx, "Focal length x in pixels (0 = preset)");
+  app.add_option("--fy", fy, "Focal length y in pixels (0 = preset)");
+  app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
+  app.add_option("--cy", cy, "Principal point y (default: preset, or (height-1)/2 if the size changed)");
+  app.add_flag("--list-cameras", list_cameras, "List the intrinsics presets and exit");
+  app.add_option("--sensor", opt.sensor, "Sensor model: ideal | gaussian")->capture_default_str();
+  app.add_option("--sensor-param", sensor_params, "Sensor parameter override key=value (repeatable)");
+  app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
+      ->check(CLI::IsMember({"lambert", "albedo"}))
+      ->capture_default_str();
+  app.add_option("--seed", opt.seed, "Random seed (noise, path rig)")->capture_default_str();
+  app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
+  app.add_flag("--allow-missing-textures", opt.load.allow_missing_textures,
+               "Render a material whose texture is missing with its base colour (warns) instead of failing");
+  app.add_flag("--overwrite", opt.overwrite, "Replace an existing output folder (atomically, once the new one is complete)");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "synthgen: " << e.what() << "\n" << app.help() << std::flush;
+    return 2;
+  }
+
+  if (list_cameras) {
+    for (const auto& p : synthreg::camera_presets())
+      std::printf("%-20s %5dx%-5d fx=%.1f fy=%.1f cx=%.1f cy=%.1f  %s\n", p.name.c_str(), p.intrinsics.width,
+                  p.intrinsics.height, p.intrinsics.fx, p.intrinsics.fy, p.intrinsics.cx, p.intrinsics.cy, p.description.c_str());
+    return 0;
+  }
+
+  try {
+    synthreg::PinholeIntrinsics k = synthreg::camera_preset(camera);
+    const bool resized = (width > 0 && width != k.width) || (height > 0 && height != k.height);
+    if (width > 0) k.width = width;
+    if (height > 0) k.height = height;
+    if (fx > 0) k.fx = fx;
+    if (fy > 0) k.fy = fy;
+    k.cx = cx >= 0 ? cx : (resized ? 0.5 * (k.width - 1) : k.cx);
+    k.cy = cy >= 0 ? cy : (resized ? 0.5 * (k.height - 1) : k.cy);
+    opt.intrinsics = k;
+    opt.camera = (resized || fx > 0 || fy > 0 || cx >= 0 || cy >= 0) ? camera + "+custom" : camera;
+    opt.rig.height_given = rig_height->count() > 0;
+    for (const std::string& kv : sensor_params) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        std::cerr << "synthgen: --sensor-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
+        return 2;
+      }
+      opt.sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    opt.render.shading = synthreg::shading_from_string(shading);
+    opt.scene = scene;
+    opt.output = output;
+    opt.command_line = recorded_command_line(argc, argv);
+    const bool bar = !quiet && ::isatty(STDERR_FILENO);
+    if (bar)
+      opt.progress = [](int done, int total) {
+        const int width_bar = 30, filled = total ? width_bar * done / total : width_bar;
+        std::fprintf(stderr, "\r[%s%s] %d/%d views", std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                     std::string(static_cast<std::size_t>(width_bar - filled), ' ').c_str(), done, total);
+        if (done == total) std::fprintf(stderr, "\n");
+        std::fflush(stderr);
+      };
+    const synthreg::GenerateSummary s = synthreg::generate_dataset(opt);
+    if (!quiet) {
+      for (const std::string& w : s.warnings) std::fprintf(stderr, "synthgen: warning: %s\n", w.c_str());
+      std::printf("dataset: %s\n", s.output.c_str());
+      std::printf("scene:   %s (%zu triangles)\n", s.scene.c_str(), s.triangles);
+      std::printf("views:   %d at %dx%d, sensor %s, valid pixels %.1f %%, depth %.3f-%.3f m\n", s.views, opt.intrinsics.width,
+                  opt.intrinsics.height, opt.sensor.c_str(), 100.0 * s.mean_valid_fraction, s.min_depth, s.max_depth);
+      std::printf("time:    %.3f s (load %.3f, BVH %.3f, render %.3f, encode+write %.3f)\n", s.seconds_total, s.seconds_load,
+                  s.seconds_bvh, s.seconds_render, s.seconds_write);
+    }
+    return 0;
+  } catch (const synthreg::Error& e) {
+    std::fprintf(stderr, "synthgen: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "synthgen: error: %s\n", e.what());
+    return 1;
+  }
+}
