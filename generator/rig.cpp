@@ -40,8 +40,10 @@ double enclosure_radius(const RayCaster& caster, const Vec3d& center, const std:
   caster.intersect(rays, hits);
   double nearest = radius;
   int enclosed = 0;
+  // An enclosure shows its front faces to the centre (a room's walls face inward); the inside
+  // of a closed object shows back faces, and then the cameras stay outside.
   for (const WorldHit& h : hits)
-    if (h.hit()) {
+    if (h.hit() && h.front_face) {
       ++enclosed;
       nearest = std::min(nearest, h.t);
     }

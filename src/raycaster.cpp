@@ -46,6 +46,7 @@ void embree_error(void* user, RTCError code, const char* message) {
 // What a ray hit, resolved in double from the scene data (Embree only picks the primitive).
 struct Resolved {
   double t = 0.0;
+  bool front_face = true;
   Vec3d normal_world = Vec3d::Zero();   // geometric, facing the ray origin
   Vec3d shading_world = Vec3d::Zero();  // same side as normal_world
   double b1 = 0.0, b2 = 0.0;            // barycentrics of vertices 1 and 2
@@ -144,7 +145,10 @@ Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t 
     const double disc = std::max(0.0, b * b - a * cc);
     const double sq = std::sqrt(disc);
     r.t = (-b - sq) / a;
-    if (r.t <= 0.0) r.t = (-b + sq) / a;  // origin inside the sphere
+    if (r.t <= 0.0) {  // origin inside the sphere
+      r.t = (-b + sq) / a;
+      r.front_face = false;
+    }
     const Vec3d n = (o + r.t * d - c).normalized();
     r.normal_world = n.dot(d) > 0 ? -n : n;
     r.shading_world = r.normal_world;
@@ -169,6 +173,7 @@ Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t 
     r.t = t_embree;
   }
   const bool back = n_raw.dot(d) > 0;
+  r.front_face = !back;
   const double nn = n_raw.norm();
   r.normal_world = nn > 0 ? Vec3d((back ? -n_raw : n_raw) / nn) : Vec3d(-d.normalized());
   if (!mesh.normals.empty()) {
@@ -423,6 +428,7 @@ void RayCaster::intersect(std::span<const WorldRay> rays, std::span<WorldHit> hi
         hit.geometry = rh.hit.geomID;
         hit.primitive = rh.hit.primID;
         hit.normal = r.normal_world;
+        hit.front_face = r.front_face;
         hit.instance = rh.hit.geomID == impl.sphere_geometry ? impl.scene.spheres[rh.hit.primID].instance_id
                                                               : impl.scene.meshes[rh.hit.geomID].instance_id;
       }

@@ -52,7 +52,7 @@ Scene make_sphere_scene(const Vec3d& c, double r, int rings, int segments) {
   for (std::uint32_t i = 0; i < static_cast<std::uint32_t>(rings); ++i) {
     for (std::uint32_t j = 0; j < static_cast<std::uint32_t>(segments); ++j) {
       const std::uint32_t a = i * row + j, b = a + row;
-      mesh.indices.insert(mesh.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
+      mesh.indices.insert(mesh.indices.end(), {a, a + 1, b, a + 1, b + 1, b});  // CCW seen from outside
     }
   }
   mesh.instance_id = 1;

@@ -59,6 +59,7 @@ struct WorldHit {
   std::uint32_t primitive = kNoHit;
   std::uint16_t instance = 0;
   Vec3d normal = Vec3d::Zero();      ///< world frame geometric normal, facing the ray origin
+  bool front_face = false;           ///< the triangle's winding (CCW) normal faces the ray origin; spheres: hit from outside
   [[nodiscard]] bool hit() const { return geometry != kNoHit; }
 };
 

@@ -29,9 +29,9 @@ struct Rig {
 };
 
 /// Resolves a rig against a scene. Automatic radius: the distance at which the scene's bounding
-/// sphere fills the smaller field of view; when rays from the box centre toward the cameras hit
-/// an enclosing surface (a room) closer than that, cameras move inside, to 60 % of the nearest
-/// such distance. Throws synthreg::Error on bad parameters or an unreadable pose file.
+/// sphere fills the smaller field of view; when at least 3/4 of the rays from the box centre
+/// toward the cameras hit the front faces of an enclosing surface (a room whose walls face
+/// inward) closer than that, the cameras move inside, to 60 % of the nearest such distance. Throws synthreg::Error on bad parameters or an unreadable pose file.
 [[nodiscard]] Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& intrinsics,
                            std::uint64_t seed);
 

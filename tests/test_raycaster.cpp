@@ -1,0 +1,262 @@
+// The ray caster against closed-form geometry, and the packet path against the single-ray path.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "synthreg/color.hpp"
+#include "synthreg/error.hpp"
+#include "synthreg/raycaster.hpp"
+#include "test_support.hpp"
+
+using namespace synthreg;
+
+namespace {
+
+const PinholeIntrinsics kVga{640, 480, 525.0, 525.0, 319.5, 239.5};
+
+double angle_between(const Vec3d& a, const Vec3d& b) { return std::atan2(a.cross(b).norm(), a.dot(b)); }
+
+Scene analytic_sphere(const Vec3d& c, double r) {
+  Scene s;
+  s.spheres.push_back({c.cast<float>(), static_cast<float>(r), -1, 1});
+  s.instance_names.push_back("sphere");
+  return s;
+}
+
+void expect_identical(const Frame& a, const Frame& b) {
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const bool same = a.depth[i] == b.depth[i] && a.range[i] == b.range[i] && a.normal[i] == b.normal[i] &&
+                      a.shading_normal[i] == b.shading_normal[i] && a.instance[i] == b.instance[i] &&
+                      a.primitive[i] == b.primitive[i] && a.geometry[i] == b.geometry[i] && a.uv[i] == b.uv[i] &&
+                      a.albedo[i] == b.albedo[i] && a.color[i] == b.color[i];
+    diff += same ? 0 : 1;
+  }
+  EXPECT_EQ(diff, 0u) << "pixels that differ between the packet and single-ray paths";
+}
+
+}  // namespace
+
+TEST(RayCaster, FrontoParallelPlaneAtTwoMetres) {
+  const Scene scene = test::make_plane_scene(2.0, 10.0);
+  const RayCaster caster(scene, 2);
+  const Frame f = caster.render(kVga, Mat4d::Identity());
+  double worst_depth = 0, worst_range = 0, worst_normal = 0;
+  for (int v = 0; v < kVga.height; ++v)
+    for (int u = 0; u < kVga.width; ++u) {
+      const std::size_t i = f.index(u, v);
+      ASSERT_GT(f.depth[i], 0.f) << u << "," << v;
+      worst_depth = std::max(worst_depth, std::abs(f.depth[i] - 2.0));
+      worst_range = std::max(worst_range, std::abs(f.range[i] - 2.0 * kVga.ray_z1(u, v).norm()));
+      worst_normal = std::max(worst_normal, angle_between(f.normal[i].cast<double>(), Vec3d(0, 0, -1)));
+      ASSERT_EQ(f.instance[i], 1);
+    }
+  EXPECT_LT(worst_depth, 1e-5);
+  EXPECT_LT(worst_range, 1e-5);
+  EXPECT_LT(worst_normal, 1e-4);
+}
+
+TEST(RayCaster, PlaneSeenFromAMovedAndRotatedCamera) {
+  // Camera 1 m to the side and rotated 30 degrees about y, looking at the plane z = 2.
+  const Scene scene = test::make_plane_scene(2.0, 50.0);
+  const RayCaster caster(scene, 1);
+  const double a = 30.0 * M_PI / 180.0;
+  const Mat3d R = Eigen::AngleAxisd(a, Vec3d::UnitY()).toRotationMatrix();
+  const Vec3d origin(1.0, 0.5, -0.5);
+  const Mat4d T_world_camera = make_pose(R, origin);
+  const Frame f = caster.render(kVga, T_world_camera);
+  double worst = 0;
+  for (int v = 0; v < kVga.height; v += 7)
+    for (int u = 0; u < kVga.width; u += 5) {
+      const Vec3d d = R * kVga.ray_z1(u, v);
+      const double t = (2.0 - origin.z()) / d.z();  // ray-plane intersection in world frame
+      worst = std::max(worst, std::abs(f.depth[f.index(u, v)] - t));
+    }
+  EXPECT_LT(worst, 1e-5);
+}
+
+TEST(RayCaster, SphereOfHalfMetreAtThreeMetres) {
+  const Vec3d c(0.0, 0.0, 3.0);
+  const double r = 0.5;
+  const Scene scene = analytic_sphere(c, r);
+  const RayCaster caster(scene, 2);
+  const Frame f = caster.render(kVga, Mat4d::Identity());
+  double worst_depth = 0, worst_range = 0, worst_normal = 0;
+  std::size_t hits = 0, silhouette_disagreements = 0;
+  for (int v = 0; v < kVga.height; ++v)
+    for (int u = 0; u < kVga.width; ++u) {
+      const std::size_t i = f.index(u, v);
+      const Vec3d d = kVga.ray_z1(u, v);
+      const double b = d.dot(c), disc = b * b - d.squaredNorm() * (c.squaredNorm() - r * r);
+      const bool analytic_hit = disc >= 0;
+      if (analytic_hit != (f.depth[i] > 0.f)) {
+        // Only a ray grazing the silhouette may be decided differently in float.
+        EXPECT_LT(std::abs(disc), 1e-4) << u << "," << v;
+        ++silhouette_disagreements;
+        continue;
+      }
+      if (!analytic_hit) continue;
+      ++hits;
+      const double t = (b - std::sqrt(disc)) / d.squaredNorm();
+      worst_depth = std::max(worst_depth, std::abs(f.depth[i] - t));
+      worst_range = std::max(worst_range, std::abs(f.range[i] - t * d.norm()));
+      worst_normal = std::max(worst_normal, angle_between(f.normal[i].cast<double>(), (t * d - c).normalized()));
+    }
+  EXPECT_GT(hits, 24000u);  // pi * (525 * 0.5 / sqrt(9 - 0.25))^2 ≈ 24,770 pixels
+  EXPECT_LT(silhouette_disagreements, 10u);
+  EXPECT_LT(worst_depth, 1e-5);
+  EXPECT_LT(worst_range, 1e-5);
+  EXPECT_LT(worst_normal, 1e-4);
+}
+
+TEST(RayCaster, PacketAndSingleRayPathsGiveIdenticalImages) {
+  Scene scene = test::make_sphere_scene(Vec3d(0.2, -0.1, 2.5), 0.6, 60, 120);
+  Scene plane = test::make_plane_scene(4.0, 3.0);
+  plane.meshes[0].instance_id = 2;
+  scene.meshes.push_back(plane.meshes[0]);
+  scene.spheres.push_back({Vec3f(-0.8f, 0.3f, 2.0f), 0.25f, -1, 3});
+  scene.instance_names = {"mesh sphere", "plane", "sphere"};
+  const RayCaster caster(scene, 2);
+  // An odd image size exercises partial tiles and partial packets.
+  const PinholeIntrinsics k{333, 251, 300.0, 300.0, 166.0, 125.0};
+  const Mat4d pose = look_at(Vec3d(0.5, -0.3, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0));
+  for (const Shading shading : {Shading::kAlbedo, Shading::kLambert}) {
+    RenderOptions packet, single;
+    packet.shading = single.shading = shading;
+    single.path = RayPath::kSingle;
+    expect_identical(caster.render(k, pose, packet), caster.render(k, pose, single));
+  }
+  // The depth-only ceiling path sees the same surfaces (its depth is Embree's float distance).
+  std::vector<float> depth;
+  caster.render_depth_only(k, pose, depth);
+  const Frame f = caster.render(k, pose);
+  for (std::size_t i = 0; i < depth.size(); ++i) {
+    ASSERT_EQ(depth[i] > 0.f, f.depth[i] > 0.f) << i;
+    ASSERT_NEAR(depth[i], f.depth[i], 1e-4) << i;
+  }
+}
+
+TEST(RayCaster, SameImagesAtOneAndTwoThreads) {
+  const Scene scene = test::make_sphere_scene(Vec3d(0, 0, 3), 1.0, 40, 80);
+  const RayCaster one(scene, 1), two(scene, 2);
+  const Mat4d pose = look_at(Vec3d(0.3, 0.2, 0), Vec3d(0, 0, 3), Vec3d(0, -1, 0));
+  expect_identical(one.render(kVga, pose), two.render(kVga, pose));
+}
+
+TEST(RayCaster, CheckerboardTextureAppearsAtKnownPixels) {
+  // A 4x4-texel checkerboard on a quad that fills [-1, 1]^2 at z = 1 for a 400x400 camera
+  // with f = 200: texel (i, j) covers 100x100 pixels, so pixel centres map to texel centres.
+  Scene scene = test::make_plane_scene(1.0, 1.0);
+  Mesh& mesh = scene.meshes[0];
+  // Positions go (-1,-1) (1,-1) (1,1) (-1,1); image v grows with world y here (identity pose).
+  mesh.uv0 = {{0.f, 0.f}, {1.f, 0.f}, {1.f, 1.f}, {0.f, 1.f}};
+  Texture tex;
+  tex.name = "checker";
+  tex.width = tex.height = 4;
+  tex.nearest = true;
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 4; ++i) {
+      const bool white = (i + j) % 2 == 0;
+      const std::uint8_t r = white ? 230 : 20, g = white ? 200 : 40, b = static_cast<std::uint8_t>(50 * i + 10 * j);
+      tex.rgba.insert(tex.rgba.end(), {r, g, b, 255});
+    }
+  scene.textures.push_back(tex);
+  scene.materials.push_back({"checker", Vec4f(1, 1, 1, 1), 0, 0});
+  mesh.material = 0;
+  const RayCaster caster(scene, 1);
+  const PinholeIntrinsics k{400, 400, 200.0, 200.0, 199.5, 199.5};
+  RenderOptions options;
+  options.shading = Shading::kAlbedo;
+  const Frame f = caster.render(k, Mat4d::Identity(), options);
+  for (int j = 0; j < 4; ++j)
+    for (int i = 0; i < 4; ++i) {
+      const int u = 100 * i + 50, v = 100 * j + 50;
+      const Vec3f c = f.color[f.index(u, v)];
+      const std::size_t t = static_cast<std::size_t>(4 * (4 * j + i));
+      EXPECT_EQ(linear_to_srgb8(c.x()), tex.rgba[t]) << i << "," << j;
+      EXPECT_EQ(linear_to_srgb8(c.y()), tex.rgba[t + 1]) << i << "," << j;
+      EXPECT_EQ(linear_to_srgb8(c.z()), tex.rgba[t + 2]) << i << "," << j;
+    }
+  // Bilinear filtering halfway between two texel centres gives the mean of their linear values.
+  scene.textures[0].nearest = false;
+  const RayCaster bilinear(scene, 1);
+  const Frame g = bilinear.render(k, Mat4d::Identity(), options);
+  const Vec3f mid = g.color[g.index(100, 50)];  // u = 100 -> x = 0.25 + 0.5/400 ~ between texels 0 and 1
+  const float expected = 0.5f * (srgb8_to_linear(230) + srgb8_to_linear(20));
+  EXPECT_NEAR(mid.x(), expected, 0.01f);
+}
+
+TEST(RayCaster, VertexColoursInterpolateLinearly) {
+  Scene scene = test::make_plane_scene(1.0, 1.0);
+  Mesh& mesh = scene.meshes[0];
+  mesh.colors = {{1, 0, 0, 1}, {0, 1, 0, 1}, {0, 0, 1, 1}, {1, 1, 1, 1}};
+  const RayCaster caster(scene, 1);
+  const PinholeIntrinsics k{401, 401, 200.0, 200.0, 200.0, 200.0};
+  RenderOptions options;
+  options.shading = Shading::kAlbedo;
+  const Frame f = caster.render(k, Mat4d::Identity(), options);
+  // Centre pixel: on the shared diagonal between vertices 0 and 2, halfway -> (0.5, 0, 0.5).
+  const Vec3f c = f.albedo[f.index(200, 200)];
+  EXPECT_NEAR(c.x(), 0.5f, 1e-4f);
+  EXPECT_NEAR(c.y(), 0.0f, 1e-4f);
+  EXPECT_NEAR(c.z(), 0.5f, 1e-4f);
+  // Near vertex 1 at (1, -1): pixel (400, 0) sits at world (1, -1) -> pure green.
+  const Vec3f g = f.albedo[f.index(400, 0)];
+  EXPECT_NEAR(g.y(), 1.0f, 1e-3f);
+  EXPECT_NEAR(g.x(), 0.0f, 1e-3f);
+}
+
+TEST(RayCaster, LambertColourIsTheSameFromEveryView) {
+  const Scene scene = analytic_sphere(Vec3d(0, 0, 0), 1.0);
+  const RayCaster caster(scene, 1);
+  const PinholeIntrinsics k{64, 64, 60.0, 60.0, 31.5, 31.5};
+  // The point (0, 0, -1)... seen head-on from -z and obliquely from another direction.
+  const Vec3d p(0, 0, -1);
+  const Mat4d a = look_at(Vec3d(0, 0, -4), p, Vec3d(0, 1, 0));
+  const Vec3d eye_b = p + 3.0 * Vec3d(0.6, 0.3, -1).normalized();
+  const Mat4d b = look_at(eye_b, p, Vec3d(0, 1, 0));
+  // look_at aims the optical axis at p, which projects to (cx, cy) = (31.5, 31.5): between pixels.
+  // Use a camera with an integer principal point instead.
+  const PinholeIntrinsics k2{65, 65, 60.0, 60.0, 32.0, 32.0};
+  const Frame fa = caster.render(k2, a), fb = caster.render(k2, b);
+  const Vec3f ca = fa.color[fa.index(32, 32)], cb = fb.color[fb.index(32, 32)];
+  EXPECT_GT(ca.norm(), 0.1f);
+  EXPECT_NEAR((ca - cb).norm(), 0.f, 1e-5f);
+  (void)k;
+}
+
+TEST(RayCaster, ArbitraryRaysAndOcclusion) {
+  const Scene scene = analytic_sphere(Vec3d(0, 0, 5), 1.0);
+  const RayCaster caster(scene, 2);
+  const std::vector<WorldRay> rays = {
+      {Vec3d::Zero(), Vec3d(0, 0, 1), 0.0, 100.0},   // hits at t = 4
+      {Vec3d::Zero(), Vec3d(0, 0, 2), 0.0, 100.0},   // t in units of |d|: 2
+      {Vec3d::Zero(), Vec3d(0, 1, 0), 0.0, 100.0},   // misses
+      {Vec3d::Zero(), Vec3d(0, 0, 1), 0.0, 3.5},     // stops short
+      {Vec3d(NAN, 0, 0), Vec3d(0, 0, 1), 0.0, 10.0}, // invalid input: a miss, not a crash
+  };
+  std::vector<WorldHit> hits(rays.size());
+  caster.intersect(rays, hits);
+  ASSERT_TRUE(hits[0].hit());
+  EXPECT_NEAR(hits[0].t, 4.0, 1e-9);
+  EXPECT_NEAR((hits[0].normal - Vec3d(0, 0, -1)).norm(), 0.0, 1e-9);
+  EXPECT_EQ(hits[0].instance, 1);
+  EXPECT_NEAR(hits[1].t, 2.0, 1e-9);
+  EXPECT_FALSE(hits[2].hit());
+  EXPECT_FALSE(hits[3].hit());
+  EXPECT_FALSE(hits[4].hit());
+  std::vector<std::uint8_t> blocked(rays.size());
+  caster.occluded(rays, blocked);
+  EXPECT_EQ(blocked, (std::vector<std::uint8_t>{1, 1, 0, 0, 0}));
+}
+
+TEST(RayCaster, RejectsBadCameras) {
+  const Scene scene = test::make_plane_scene(2.0, 1.0);
+  const RayCaster caster(scene, 1);
+  EXPECT_THROW((void)caster.render(PinholeIntrinsics{0, 480, 500, 500, 1, 1}, Mat4d::Identity()), Error);
+  EXPECT_THROW((void)caster.render(PinholeIntrinsics{64, 64, NAN, 500, 1, 1}, Mat4d::Identity()), Error);
+  Mat4d bad = Mat4d::Identity();
+  bad(0, 3) = INFINITY;
+  EXPECT_THROW((void)caster.render(kVga, bad), Error);
+}

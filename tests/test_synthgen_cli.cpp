@@ -1,0 +1,188 @@
+// synthgen end to end, as a user runs it: the dataset layout, determinism across thread
+// counts, and the exit codes and leftovers of bad invocations.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "synthreg/image_io.hpp"
+#include "synthreg/ply.hpp"
+#include "synthreg/pose_io.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+using namespace synthreg;
+
+namespace {
+
+const std::string kSynthgen = SYNTHREG_SYNTHGEN;
+const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
+
+struct Run {
+  int code = -1;
+  std::string out;
+};
+
+Run run(const std::string& args, const fs::path& log_dir) {
+  const fs::path log = log_dir / "log.txt";
+  const std::string cmd = kSynthgen + " " + args + " > " + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  std::ifstream in(log);
+  Run r;
+  r.out.assign(std::istreambuf_iterator<char>(in), {});
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string read_all(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::vector<fs::path> files_under(const fs::path& root) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::recursive_directory_iterator(root))
+    if (e.is_regular_file()) out.push_back(fs::relative(e.path(), root));
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+bool only_logs(const fs::path& dir) {
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename() != "log.txt") return false;
+  return true;
+}
+
+}  // namespace
+
+TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
+  test::TempDir dir("sg_layout");
+  const Run r = run("--views 3 --width 160 --height 120 --fx 131.25 --fy 131.25 -q -o " + (dir / "ds").string(), dir.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const fs::path ds = dir / "ds";
+  for (const char* f : {"dataset.json", "camera_intrinsic.json", "groundtruth.txt", "trajectory.log", "rgb.txt", "depth.txt",
+                        "associations.txt", "pairs.csv"})
+    EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
+  for (int i = 0; i < 3; ++i) {
+    const std::string n = "00000" + std::to_string(i);
+    for (const std::string f : {"rgb/" + n + ".png", "depth/" + n + ".png", "gt/depth/" + n + ".exr", "gt/range/" + n + ".exr",
+                                "gt/normal/" + n + ".exr", "gt/instance/" + n + ".png", "cloud/" + n + ".ply"})
+      EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
+  }
+  const auto manifest = nlohmann::json::parse(read_all(ds / "dataset.json"));
+  EXPECT_EQ(manifest["format_version"], 1);
+  EXPECT_EQ(manifest["scene"]["sha256"].get<std::string>().size(), 64u);
+  EXPECT_EQ(manifest["views"].size(), 3u);
+  EXPECT_EQ(manifest["intrinsics"]["width"], 160);
+  EXPECT_DOUBLE_EQ(manifest["intrinsics"]["cx"].get<double>(), 79.5);
+  // Every ordered pair, with T_gt = inv(T_wj) T_wi.
+  std::istringstream pairs(read_all(ds / "pairs.csv"));
+  std::string line;
+  int rows = 0;
+  const auto poses = read_tum(ds / "groundtruth.txt");
+  while (std::getline(pairs, line)) {
+    if (line.empty() || line[0] == '#' || line.rfind("source", 0) == 0) continue;
+    ++rows;
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string cell; std::getline(ss, cell, ',');) v.push_back(std::stod(cell));
+    ASSERT_EQ(v.size(), 15u);
+    const auto s = static_cast<std::size_t>(v[0]), t = static_cast<std::size_t>(v[1]);
+    const Mat4d T_gt = rigid_inverse(poses[t].T_world_camera) * poses[s].T_world_camera;
+    for (int k = 0; k < 12; ++k) EXPECT_NEAR(v[3 + static_cast<std::size_t>(k)], T_gt(k / 4, k % 4), 1e-12);
+    EXPECT_GT(v[2], 0.0);
+    EXPECT_LE(v[2], 1.0);
+  }
+  EXPECT_EQ(rows, 6);
+  // Depth PNG is the measurement in millimetres; exact depth agrees for the ideal sensor.
+  const auto png = read_image_u16(ds / "depth/000001.png");
+  const auto exr = read_image_float(ds / "gt/depth/000001.exr");
+  ASSERT_EQ(png.pixels.size(), exr.pixels.size());
+  std::size_t valid = 0;
+  for (std::size_t i = 0; i < png.pixels.size(); ++i) {
+    if (exr.pixels[i] <= 0.f) continue;
+    ++valid;
+    ASSERT_NEAR(png.pixels[i] / 1000.0, exr.pixels[i], 0.0005 + 1e-6);
+  }
+  EXPECT_GT(valid, png.pixels.size() / 2);
+  EXPECT_EQ(read_ply(ds / "cloud/000001.ply").size(), valid);
+}
+
+TEST(Synthgen, SameSeedGivesByteIdenticalDatasetsAtOneAndTwoThreads) {
+  test::TempDir dir("sg_det");
+  const std::string common = "--views 4 --width 320 --height 240 --sensor gaussian --seed 5 -q --rig path ";
+  ASSERT_EQ(run(common + "--threads 1 -o " + (dir / "a").string(), dir.path()).code, 0);
+  ASSERT_EQ(run(common + "--threads 2 -o " + (dir / "b").string(), dir.path()).code, 0);
+  const auto fa = files_under(dir / "a"), fb = files_under(dir / "b");
+  ASSERT_EQ(fa, fb);
+  ASSERT_GT(fa.size(), 30u);
+  for (const fs::path& f : fa) EXPECT_EQ(read_all(dir / "a" / f), read_all(dir / "b" / f)) << f;
+  // A different seed changes the noisy depth but not the exact truth.
+  ASSERT_EQ(run(common + "--seed 6 -o " + (dir / "c").string(), dir.path()).code, 0);
+  EXPECT_NE(read_all(dir / "a/depth/000000.png"), read_all(dir / "c/depth/000000.png"));
+  EXPECT_EQ(read_all(dir / "a/gt/depth/000000.exr"), read_all(dir / "c/gt/depth/000000.exr"));
+}
+
+TEST(Synthgen, BadUsageExitsTwoWithUsage) {
+  test::TempDir dir("sg_usage");
+  for (const std::string args : {"--no-such-flag", "--views", "--rig spiral", "--views abc", "--sensor-param novalue"}) {
+    const Run r = run(args + " -o " + (dir / "out").string(), dir.path());
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << args;
+    EXPECT_FALSE(fs::exists(dir / "out")) << args;
+  }
+  const Run help = run("--help", dir.path());
+  EXPECT_EQ(help.code, 0);
+  for (const char* opt : {"--views", "--rig", "--seed", "--threads", "--quiet", "--overwrite", "--sensor", "--camera",
+                          "--allow-missing-textures", "--version"})
+    EXPECT_NE(help.out.find(opt), std::string::npos) << opt;
+  const Run version = run("--version", dir.path());
+  EXPECT_EQ(version.code, 0);
+  EXPECT_NE(version.out.find("synthgen"), std::string::npos);
+}
+
+TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
+  test::TempDir dir("sg_bad");
+  std::ofstream(dir / "broken.gltf") << "{ this is not json";
+  std::ofstream(dir / "empty.obj") << "# no faces\nv 0 0 0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {(dir / "missing.gltf").string(), "missing.gltf"},
+      {(dir / "broken.gltf").string(), "broken.gltf"},
+      {(dir / "empty.obj").string(), "empty.obj"},
+      {"--sensor nope", "nope"},
+      {"--sensor gaussian --sensor-param zz=1", "zz"},
+      {"--camera nope", "nope"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const Run r = run(args + " --views 2 --width 64 --height 48 -o " + (dir / "out").string(), dir.path());
+    EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find("synthgen: error:"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(needle), std::string::npos) << r.out;
+    EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << "one line: " << r.out;
+    EXPECT_FALSE(fs::exists(dir / "out"));
+  }
+  // Unwritable output: a parent that does not exist, or a parent that is a file.
+  std::ofstream(dir / "afile") << "x";
+  for (const fs::path out : {dir / "no/such/parent", dir / "afile" / "ds"}) {
+    const Run r = run("--views 2 --width 64 --height 48 -o " + out.string(), dir.path());
+    EXPECT_EQ(r.code, 1) << r.out;
+    EXPECT_NE(r.out.find("synthgen: error:"), std::string::npos);
+  }
+  // An existing output is refused without --overwrite and replaced with it.
+  fs::create_directories(dir / "exists");
+  std::ofstream(dir / "exists" / "keep.txt") << "x";
+  Run r = run("--views 2 --width 64 --height 48 -q -o " + (dir / "exists").string(), dir.path());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_TRUE(fs::exists(dir / "exists" / "keep.txt"));
+  r = run("--views 2 --width 64 --height 48 -q --overwrite -o " + (dir / "exists").string(), dir.path());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "exists" / "keep.txt"));
+  EXPECT_TRUE(fs::exists(dir / "exists" / "dataset.json"));
+  // No temporary folders left beside the outputs.
+  for (const auto& e : fs::directory_iterator(dir.path()))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  (void)only_logs;
+}
