@@ -18,8 +18,10 @@ void write_image(const std::filesystem::path& path, int width, int height, int c
   OIIO::ImageSpec spec(width, height, channels, type);
   if (!names.empty()) spec.channelnames = names;
   if (path.extension() == ".exr") spec.attribute("compression", "zip");
-  // No timestamps or software tags: the same pixels must give the same bytes.
-  spec.attribute("oiio:UnassociatedAlpha", 0);
+  // OIIO stamps the current time into EXR headers (capDate) unless DateTime is set: a fixed
+  // value keeps the same pixels giving the same bytes.
+  spec.attribute("DateTime", "2000:01:01 00:00:00");
+  if (path.extension() == ".png") spec.attribute("png:compressionLevel", 3);
   if (!out->open(path.string(), spec)) throw Error(path.string() + ": cannot write image: " + out->geterror());
   if (!out->write_image(type, data)) throw Error(path.string() + ": cannot write image: " + out->geterror());
   if (!out->close()) throw Error(path.string() + ": cannot write image: " + out->geterror());

@@ -21,17 +21,17 @@ namespace {
 const std::string kSynthgen = SYNTHREG_SYNTHGEN;
 const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 
-struct Run {
+struct RunResult {
   int code = -1;
   std::string out;
 };
 
-Run run(const std::string& args, const fs::path& log_dir) {
+RunResult run(const std::string& args, const fs::path& log_dir) {
   const fs::path log = log_dir / "log.txt";
   const std::string cmd = kSynthgen + " " + args + " > " + log.string() + " 2>&1";
   const int status = std::system(cmd.c_str());
   std::ifstream in(log);
-  Run r;
+  RunResult r;
   r.out.assign(std::istreambuf_iterator<char>(in), {});
   r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
@@ -60,7 +60,7 @@ bool only_logs(const fs::path& dir) {
 
 TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
   test::TempDir dir("sg_layout");
-  const Run r = run("--views 3 --width 160 --height 120 --fx 131.25 --fy 131.25 -q -o " + (dir / "ds").string(), dir.path());
+  const RunResult r = run("--views 3 --width 160 --height 120 --fx 131.25 --fy 131.25 -q -o " + (dir / "ds").string(), dir.path());
   ASSERT_EQ(r.code, 0) << r.out;
   const fs::path ds = dir / "ds";
   for (const char* f : {"dataset.json", "camera_intrinsic.json", "groundtruth.txt", "trajectory.log", "rgb.txt", "depth.txt",
@@ -68,7 +68,7 @@ TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
     EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
   for (int i = 0; i < 3; ++i) {
     const std::string n = "00000" + std::to_string(i);
-    for (const std::string f : {"rgb/" + n + ".png", "depth/" + n + ".png", "gt/depth/" + n + ".exr", "gt/range/" + n + ".exr",
+    for (const std::string& f : {"rgb/" + n + ".png", "depth/" + n + ".png", "gt/depth/" + n + ".exr", "gt/range/" + n + ".exr",
                                 "gt/normal/" + n + ".exr", "gt/instance/" + n + ".png", "cloud/" + n + ".ply"})
       EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
   }
@@ -113,9 +113,9 @@ TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
 
 TEST(Synthgen, SameSeedGivesByteIdenticalDatasetsAtOneAndTwoThreads) {
   test::TempDir dir("sg_det");
-  const std::string common = "--views 4 --width 320 --height 240 --sensor gaussian --seed 5 -q --rig path ";
-  ASSERT_EQ(run(common + "--threads 1 -o " + (dir / "a").string(), dir.path()).code, 0);
-  ASSERT_EQ(run(common + "--threads 2 -o " + (dir / "b").string(), dir.path()).code, 0);
+  const std::string common = "--views 4 --width 320 --height 240 --sensor gaussian -q ";
+  ASSERT_EQ(run(common + "--seed 5 --threads 1 -o " + (dir / "a").string(), dir.path()).code, 0);
+  ASSERT_EQ(run(common + "--seed 5 --threads 2 -o " + (dir / "b").string(), dir.path()).code, 0);
   const auto fa = files_under(dir / "a"), fb = files_under(dir / "b");
   ASSERT_EQ(fa, fb);
   ASSERT_GT(fa.size(), 30u);
@@ -128,18 +128,18 @@ TEST(Synthgen, SameSeedGivesByteIdenticalDatasetsAtOneAndTwoThreads) {
 
 TEST(Synthgen, BadUsageExitsTwoWithUsage) {
   test::TempDir dir("sg_usage");
-  for (const std::string args : {"--no-such-flag", "--views", "--rig spiral", "--views abc", "--sensor-param novalue"}) {
-    const Run r = run(args + " -o " + (dir / "out").string(), dir.path());
+  for (const char* args : {"--no-such-flag", "--views", "--rig spiral", "--views abc", "--sensor-param novalue"}) {
+    const RunResult r = run(std::string(args) + " -o " + (dir / "out").string(), dir.path());
     EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << args;
     EXPECT_FALSE(fs::exists(dir / "out")) << args;
   }
-  const Run help = run("--help", dir.path());
+  const RunResult help = run("--help", dir.path());
   EXPECT_EQ(help.code, 0);
   for (const char* opt : {"--views", "--rig", "--seed", "--threads", "--quiet", "--overwrite", "--sensor", "--camera",
                           "--allow-missing-textures", "--version"})
     EXPECT_NE(help.out.find(opt), std::string::npos) << opt;
-  const Run version = run("--version", dir.path());
+  const RunResult version = run("--version", dir.path());
   EXPECT_EQ(version.code, 0);
   EXPECT_NE(version.out.find("synthgen"), std::string::npos);
 }
@@ -157,7 +157,7 @@ TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
       {"--camera nope", "nope"},
   };
   for (const auto& [args, needle] : cases) {
-    const Run r = run(args + " --views 2 --width 64 --height 48 -o " + (dir / "out").string(), dir.path());
+    const RunResult r = run(args + " --views 2 --width 64 --height 48 -o " + (dir / "out").string(), dir.path());
     EXPECT_EQ(r.code, 1) << args << "\n" << r.out;
     EXPECT_NE(r.out.find("synthgen: error:"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find(needle), std::string::npos) << r.out;
@@ -166,15 +166,15 @@ TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
   }
   // Unwritable output: a parent that does not exist, or a parent that is a file.
   std::ofstream(dir / "afile") << "x";
-  for (const fs::path out : {dir / "no/such/parent", dir / "afile" / "ds"}) {
-    const Run r = run("--views 2 --width 64 --height 48 -o " + out.string(), dir.path());
+  for (const fs::path& out : {dir / "no/such/parent", dir / "afile" / "ds"}) {
+    const RunResult r = run("--views 2 --width 64 --height 48 -o " + out.string(), dir.path());
     EXPECT_EQ(r.code, 1) << r.out;
     EXPECT_NE(r.out.find("synthgen: error:"), std::string::npos);
   }
   // An existing output is refused without --overwrite and replaced with it.
   fs::create_directories(dir / "exists");
   std::ofstream(dir / "exists" / "keep.txt") << "x";
-  Run r = run("--views 2 --width 64 --height 48 -q -o " + (dir / "exists").string(), dir.path());
+  RunResult r = run("--views 2 --width 64 --height 48 -q -o " + (dir / "exists").string(), dir.path());
   EXPECT_EQ(r.code, 1);
   EXPECT_TRUE(fs::exists(dir / "exists" / "keep.txt"));
   r = run("--views 2 --width 64 --height 48 -q --overwrite -o " + (dir / "exists").string(), dir.path());

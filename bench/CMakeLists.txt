@@ -1,0 +1,5 @@
+# Benchmarks (SYNTHREG_BUILD_BENCHMARKS=ON). Numbers go in notes and docs, never in tests.
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE synthreg_generator synthreg_core benchmark::benchmark)
+target_compile_definitions(bench_render PRIVATE SYNTHREG_BUILD_SCENE_DIR="${PROJECT_BINARY_DIR}/scenes")
+synthreg_warnings(bench_render)
