@@ -58,6 +58,7 @@ struct ViewStats {
   double gt_valid_fraction = 0.0;
   double depth_min = 0.0, depth_max = 0.0;
   std::size_t points = 0;
+  std::size_t png_unrepresentable = 0;  // valid, but outside the 16-bit PNG's 1..65535 mm
 };
 
 ViewStats view_stats(const CapturedView& v) {
@@ -68,6 +69,8 @@ ViewStats view_stats(const CapturedView& v) {
     if (v.exact.depth[i] > 0.f) ++gt_valid;
     if (!v.measured.valid[i]) continue;
     ++valid;
+    const double mm = std::round(double(v.measured.depth[i]) * kDepthPngScale);
+    if (mm < 1.0 || mm > 65535.0) ++s.png_unrepresentable;
     lo = std::min(lo, double(v.measured.depth[i]));
     hi = std::max(hi, double(v.measured.depth[i]));
   }
@@ -359,7 +362,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
                      {"gt_valid_fraction", s.gt_valid_fraction},
                      {"depth_min", s.depth_min},
                      {"depth_max", s.depth_max},
-                     {"points", s.points}});
+                     {"points", s.points},
+                     {"depth_png_unrepresentable", s.png_unrepresentable}});
   }
   manifest["views"] = views;
   write_text(tmp / "dataset.json", manifest.dump(2) + "\n");

@@ -149,8 +149,8 @@ std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
 Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed) {
   if (spec.kind != "file" && (spec.views < 1 || spec.views > 100000))
     throw Error("rig: --views must be between 1 and 100000 (got " + std::to_string(spec.views) + ")");
-  if (!std::isfinite(spec.radius) || spec.radius < 0) throw Error("rig: --radius must be a finite number >= 0");
-  if (!std::isfinite(spec.height)) throw Error("rig: --height must be finite");
+  if (!std::isfinite(spec.radius) || spec.radius < 0) throw Error("rig: --rig-radius must be a finite number >= 0");
+  if (!std::isfinite(spec.height)) throw Error("rig: --rig-height must be finite");
   Rig rig;
   rig.description["kind"] = spec.kind;
   if (spec.kind == "ring")

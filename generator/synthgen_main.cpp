@@ -23,8 +23,9 @@ std::vector<std::string> recorded_command_line(int argc, char** argv) {
         ++i;
         goto next;
       }
-      if (a.rfind(std::string(flag) + "=", 0) == 0) {
-        out.push_back(std::string(flag) + "=<elided>");
+      const bool attached_short = flag[1] != '-' && a.size() > 2 && a.rfind(flag, 0) == 0;  // -j1, -o/tmp/ds
+      if (attached_short || a.rfind(std::string(flag) + "=", 0) == 0) {
+        out.push_back(std::string(flag) + (attached_short ? "<elided>" : "=<elided>"));
         goto next;
       }
     }
