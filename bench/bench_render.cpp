@@ -55,6 +55,7 @@ void run(benchmark::State& state, std::filesystem::path path, Mode mode) {
   RenderOptions options;
   options.path = mode == Mode::kSingle ? RayPath::kSingle : RayPath::kPacket16;
   std::vector<float> depth;
+  Frame frame;  // reused across views, as synthgen does
   std::size_t hits = 0;
   for (auto _ : state) {
     for (const Mat4d& pose : f->poses) {
@@ -62,7 +63,7 @@ void run(benchmark::State& state, std::filesystem::path path, Mode mode) {
         f->caster->render_depth_only(kVga, pose, depth);
         benchmark::DoNotOptimize(depth.data());
       } else {
-        const Frame frame = f->caster->render(kVga, pose, options);
+        f->caster->render(kVga, pose, options, frame);
         benchmark::DoNotOptimize(frame.depth.data());
         hits += frame.depth[frame.size() / 2] > 0.f;
       }

@@ -167,14 +167,19 @@ fs::path default_scene_path() {
 CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k,
                           const Mat4d& T_world_camera, const RenderOptions& render, std::uint64_t seed, std::uint32_t view) {
   CapturedView v;
+  capture_view(caster, sensor, k, T_world_camera, render, seed, view, v);
+  return v;
+}
+
+void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
+                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& v) {
   v.T_world_camera = T_world_camera;
-  v.exact = caster.render(k, T_world_camera, render);
+  caster.render(k, T_world_camera, render, v.exact);
   const SensorContext context{caster, k, T_world_camera, seed, view};
   v.measured = sensor.measure(v.exact, context);
   if (v.measured.depth.size() != v.exact.size() || v.measured.valid.size() != v.exact.size() ||
       v.measured.color.size() != v.exact.size())
     throw Error("sensor '" + sensor.name() + "' returned buffers of the wrong size");
-  return v;
 }
 
 PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) {
@@ -239,22 +244,23 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const std::size_t chunk = static_cast<std::size_t>(std::max(2, arena.max_concurrency()));
   std::vector<std::vector<float>> exact_depth(n_views);
   std::vector<ViewStats> stats(n_views);
+  std::vector<CapturedView> chunk_views;  // one chunk, its buffers reused by the next
   for (std::size_t first = 0; first < n_views; first += chunk) {
     const std::size_t last = std::min(n_views, first + chunk);
-    std::vector<CapturedView> views;
     t0 = Clock::now();
+    chunk_views.resize(last - first);
     for (std::size_t i = first; i < last; ++i)
-      views.push_back(capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[i], opt.render, opt.seed,
-                                   static_cast<std::uint32_t>(i)));
+      capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[i], opt.render, opt.seed,
+                   static_cast<std::uint32_t>(i), chunk_views[i - first]);
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
     arena.execute([&] {
-      tbb::parallel_for(std::size_t{0}, views.size(), [&](std::size_t j) {
-        write_view_files(tmp, first + j, opt.intrinsics, views[j]);
-        stats[first + j] = view_stats(views[j]);
+      tbb::parallel_for(std::size_t{0}, chunk_views.size(), [&](std::size_t j) {
+        write_view_files(tmp, first + j, opt.intrinsics, chunk_views[j]);
+        stats[first + j] = view_stats(chunk_views[j]);
       });
     });
-    for (std::size_t j = 0; j < views.size(); ++j) exact_depth[first + j] = std::move(views[j].exact.depth);
+    for (std::size_t j = 0; j < chunk_views.size(); ++j) exact_depth[first + j] = chunk_views[j].exact.depth;
     summary.seconds_write += seconds_since(t0);
     if (opt.progress) opt.progress(static_cast<int>(last), static_cast<int>(n_views));
   }

@@ -20,13 +20,16 @@ std::uint8_t linear_to_srgb8(float c) {
   return static_cast<std::uint8_t>(std::lround(linear_to_srgb(c) * 255.f));
 }
 
-float srgb8_to_linear(std::uint8_t c) {
-  static const std::array<float, 256> table = [] {
-    std::array<float, 256> t{};
-    for (std::size_t i = 0; i < 256; ++i) t[i] = srgb_to_linear(static_cast<float>(i) / 255.f);
-    return t;
-  }();
-  return table[c];
-}
+namespace {
+// Built once at start-up rather than as a function-local static: no guard check on the
+// per-texel path.
+const std::array<float, 256> kSrgb8ToLinear = [] {
+  std::array<float, 256> t{};
+  for (std::size_t i = 0; i < 256; ++i) t[i] = srgb_to_linear(static_cast<float>(i) / 255.f);
+  return t;
+}();
+}  // namespace
+
+float srgb8_to_linear(std::uint8_t c) { return kSrgb8ToLinear[c]; }
 
 }  // namespace synthreg

@@ -244,19 +244,33 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
 }
 
 void Frame::resize(int w, int h) {
+  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
   width = w;
   height = h;
-  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  depth.assign(n, 0.f);
-  range.assign(n, 0.f);
-  normal.assign(n, Vec3f::Zero());
-  shading_normal.assign(n, Vec3f::Zero());
-  instance.assign(n, 0);
-  geometry.assign(n, kNoHit);
-  primitive.assign(n, kNoHit);
-  uv.assign(n, Eigen::Vector2f::Zero());
-  albedo.assign(n, Vec3f::Zero());
-  color.assign(n, Vec3f::Zero());
+  if (depth.size() == n) return;
+  depth.resize(n);
+  range.resize(n);
+  normal.resize(n);
+  shading_normal.resize(n);
+  instance.resize(n);
+  geometry.resize(n);
+  primitive.resize(n);
+  uv.resize(n);
+  albedo.resize(n);
+  color.resize(n);
+}
+
+void Frame::clear_pixel(std::size_t i) {
+  depth[i] = 0.f;
+  range[i] = 0.f;
+  normal[i].setZero();
+  shading_normal[i].setZero();
+  instance[i] = 0;
+  geometry[i] = kNoHit;
+  primitive[i] = kNoHit;
+  uv[i].setZero();
+  albedo[i].setZero();
+  color[i].setZero();
 }
 
 RayCaster::RayCaster(const Scene& scene, int threads) : impl_(std::make_unique<Impl>(scene, threads)) {
@@ -331,8 +345,14 @@ int tile_count(int size) { return (size + kTile - 1) / kTile; }
 }  // namespace
 
 Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options) const {
-  const CameraRays cam = camera_rays(k, T_world_camera);
   Frame frame;
+  render(k, T_world_camera, options, frame);
+  return frame;
+}
+
+void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options,
+                       Frame& frame) const {
+  const CameraRays cam = camera_rays(k, T_world_camera);
   frame.resize(k.width, k.height);
   const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
   const Impl& impl = *impl_;
@@ -353,6 +373,8 @@ Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera,
               if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
                 impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
                                  rh.hit.primID, rh.ray.tfar, options);
+              else
+                frame.clear_pixel(frame.index(u, v));
             }
           continue;
         }
@@ -364,8 +386,12 @@ Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera,
           fill_packet(rh, valid, cam, u0, v0);
           rtcIntersect16(valid, impl.rtc, &ctx, &rh);
           for (int j = 0; j < 16; ++j) {
-            if (!valid[j] || rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) continue;
+            if (!valid[j]) continue;
             const int u = u0 + j % kBlock, v = v0 + j / kBlock;
+            if (rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) {
+              frame.clear_pixel(frame.index(u, v));
+              continue;
+            }
             const Vec3d dc = cam.camera_dir(u, v);
             impl.shade_pixel(frame, frame.index(u, v), cam.origin, cam.R_world_camera * dc, dc.norm(), cam.R_camera_world,
                              rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j], options);
@@ -375,7 +401,6 @@ Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera,
     });
   });
   impl_->check("rendering");
-  return frame;
 }
 
 void RayCaster::render_depth_only(const PinholeIntrinsics& k, const Mat4d& T_world_camera, std::vector<float>& depth) const {

@@ -9,18 +9,21 @@ namespace synthreg {
 
 namespace {
 
-int wrap_index(long long i, int n, Wrap mode) {
-  const long long nn = n;
+// `i` is within one texel of [0, n) (coordinates are reduced first), so wrapping is a compare,
+// not a division: this sits on the per-pixel path of every textured surface.
+int wrap_index(int i, int n, Wrap mode) {
+  if (i >= 0 && i < n) return i;
   switch (mode) {
     case Wrap::kClampToEdge:
-      return static_cast<int>(std::clamp(i, 0LL, nn - 1));
-    case Wrap::kMirroredRepeat: {
-      const long long m = ((i % (2 * nn)) + 2 * nn) % (2 * nn);
-      return static_cast<int>(m < nn ? m : 2 * nn - 1 - m);
-    }
+      return i < 0 ? 0 : n - 1;
+    case Wrap::kMirroredRepeat:
+      // Reduced coordinates lie in [0, 2n): [n, 2n) mirrors back; -1 mirrors to 0 and 2n to 0.
+      if (i < 0) return std::min(-i - 1, n - 1);
+      if (i < 2 * n) return 2 * n - 1 - i;
+      return 0;
     case Wrap::kRepeat:
     default:
-      return static_cast<int>(((i % nn) + nn) % nn);
+      return i < 0 ? i + n : i - n;
   }
 }
 
@@ -43,13 +46,13 @@ Vec4f sample_texture(const Texture& t, const Eigen::Vector2f& uv) {
   const double x = reduce_coordinate(uv.x(), t.wrap_s) * t.width - 0.5;
   const double y = reduce_coordinate(uv.y(), t.wrap_t) * t.height - 0.5;
   if (t.nearest) {
-    const auto xi = static_cast<long long>(std::floor(x + 0.5));
-    const auto yi = static_cast<long long>(std::floor(y + 0.5));
+    const auto xi = static_cast<int>(std::floor(x + 0.5));
+    const auto yi = static_cast<int>(std::floor(y + 0.5));
     return texel(t, wrap_index(xi, t.width, t.wrap_s), wrap_index(yi, t.height, t.wrap_t));
   }
   const double x0 = std::floor(x), y0 = std::floor(y);
   const auto fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  const auto xi = static_cast<long long>(x0), yi = static_cast<long long>(y0);
+  const auto xi = static_cast<int>(x0), yi = static_cast<int>(y0);
   const int xa = wrap_index(xi, t.width, t.wrap_s), xb = wrap_index(xi + 1, t.width, t.wrap_s);
   const int ya = wrap_index(yi, t.height, t.wrap_t), yb = wrap_index(yi + 1, t.height, t.wrap_t);
   const Vec4f top = (1.f - fx) * texel(t, xa, ya) + fx * texel(t, xb, ya);

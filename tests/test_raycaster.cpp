@@ -6,6 +6,8 @@
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/raycaster.hpp"
+#include "synthreg/rng.hpp"
+#include "synthreg/texture.hpp"
 #include "test_support.hpp"
 
 using namespace synthreg;
@@ -259,4 +261,50 @@ TEST(RayCaster, RejectsBadCameras) {
   Mat4d bad = Mat4d::Identity();
   bad(0, 3) = INFINITY;
   EXPECT_THROW((void)caster.render(kVga, bad), Error);
+}
+
+namespace {
+// The glTF sampler definition, written the slow obvious way: wrap each texel index by the mode.
+int reference_wrap(long long i, int n, Wrap mode) {
+  const long long nn = n;
+  if (mode == Wrap::kClampToEdge) return static_cast<int>(std::clamp(i, 0LL, nn - 1));
+  if (mode == Wrap::kMirroredRepeat) {
+    const long long m = ((i % (2 * nn)) + 2 * nn) % (2 * nn);
+    return static_cast<int>(m < nn ? m : 2 * nn - 1 - m);
+  }
+  return static_cast<int>(((i % nn) + nn) % nn);
+}
+}  // namespace
+
+TEST(Texture, WrapModesMatchTheSamplerDefinitionEverywhere) {
+  Texture t;
+  t.width = 5;
+  t.height = 3;
+  for (int i = 0; i < 15; ++i) t.rgba.insert(t.rgba.end(), {static_cast<std::uint8_t>(17 * i), static_cast<std::uint8_t>(255 - 13 * i), 7, 255});
+  const KeyedRng rng(1, 0, RngStream::kColorNoise);
+  for (const Wrap mode : {Wrap::kRepeat, Wrap::kClampToEdge, Wrap::kMirroredRepeat})
+    for (const bool nearest : {false, true}) {
+      t.wrap_s = t.wrap_t = mode;
+      t.nearest = nearest;
+      for (std::uint64_t k = 0; k < 4000; ++k) {
+        const Eigen::Vector2f uv(static_cast<float>(8.0 * rng.uniform(k, 0) - 4.0), static_cast<float>(8.0 * rng.uniform(k, 1) - 4.0));
+        const double x = double(uv.x()) * t.width - 0.5, y = double(uv.y()) * t.height - 0.5;
+        auto texel = [&](long long xi, long long yi) {
+          const auto i = static_cast<std::size_t>(4 * (reference_wrap(yi, t.height, mode) * t.width + reference_wrap(xi, t.width, mode)));
+          return Vec3f(srgb8_to_linear(t.rgba[i]), srgb8_to_linear(t.rgba[i + 1]), srgb8_to_linear(t.rgba[i + 2]));
+        };
+        Vec3f expected;
+        if (nearest) {
+          expected = texel(static_cast<long long>(std::floor(x + 0.5)), static_cast<long long>(std::floor(y + 0.5)));
+        } else {
+          const double x0 = std::floor(x), y0 = std::floor(y);
+          const auto fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+          const auto xi = static_cast<long long>(x0), yi = static_cast<long long>(y0);
+          expected = (1 - fy) * ((1 - fx) * texel(xi, yi) + fx * texel(xi + 1, yi)) +
+                     fy * ((1 - fx) * texel(xi, yi + 1) + fx * texel(xi + 1, yi + 1));
+        }
+        const Vec3f got = sample_texture(t, uv).head<3>();
+        ASSERT_LT((got - expected).norm(), 1e-3f) << "mode " << int(mode) << " nearest " << nearest << " uv " << uv.transpose();
+      }
+    }
 }

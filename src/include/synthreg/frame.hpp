@@ -26,7 +26,11 @@ struct Frame {
   std::vector<Vec3f> albedo;                ///< linear RGB base colour (factor × vertex colour × texture)
   std::vector<Vec3f> color;                 ///< linear RGB under the shading model
 
+  /// Sizes every buffer for w x h; a no-op when the size is unchanged, so a frame that is
+  /// rendered into again reuses its memory. Contents are unspecified until rendered.
   void resize(int w, int h);
+  /// Writes the "no surface" values into pixel i.
+  void clear_pixel(std::size_t i);
   [[nodiscard]] std::size_t size() const { return depth.size(); }
   [[nodiscard]] std::size_t index(int u, int v) const {
     return static_cast<std::size_t>(v) * static_cast<std::size_t>(width) + static_cast<std::size_t>(u);

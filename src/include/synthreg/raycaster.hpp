@@ -75,6 +75,10 @@ class RayCaster {
   /// Renders every buffer of `Frame` for a camera at `T_world_camera` (camera-to-world, OpenCV axes).
   [[nodiscard]] Frame render(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera,
                              const RenderOptions& options = {}) const;
+  /// The same into an existing frame, reusing its buffers (no allocation when the size matches).
+  /// Every pixel is written.
+  void render(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera, const RenderOptions& options,
+              Frame& frame) const;
 
   /// Depth only, straight from Embree's float hit distance with packets: the throughput ceiling
   /// the full render path is benchmarked against. `depth` is resized to width*height.

@@ -29,6 +29,9 @@ struct CapturedView {
 [[nodiscard]] CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k,
                                         const Mat4d& T_world_camera, const RenderOptions& render, std::uint64_t seed,
                                         std::uint32_t view);
+/// The same into `out`, reusing its exact-frame buffers.
+void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
+                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& out);
 
 /// The simulated measurement as a camera-frame cloud (x y z, exact geometric normal, sRGB colour),
 /// valid pixels in raster order.
