@@ -198,6 +198,10 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
                                   const Mat3d& R_camera_world, std::uint32_t geom, std::uint32_t prim, float t_embree,
                                   const RenderOptions& options) const {
   const Resolved r = resolve(o, d, geom, prim, t_embree);
+  if (!(r.t > 0.0) || !std::isfinite(r.t)) {  // degenerate hit at the camera centre: no surface
+    frame.clear_pixel(i);
+    return;
+  }
   frame.depth[i] = static_cast<float>(r.t);  // d has camera-frame z = 1, so t is the z-depth
   frame.range[i] = static_cast<float>(r.t * dir_len);
   frame.normal[i] = (R_camera_world * r.normal_world).normalized().cast<float>();
@@ -300,7 +304,7 @@ CameraRays camera_rays(const PinholeIntrinsics& k, const Mat4d& T_world_camera) 
   return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose(), k};
 }
 
-void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u0, int v0) {
+void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u0, int v0, float near_clip) {
   for (int j = 0; j < 16; ++j) {
     const int u = u0 + j % kBlock, v = v0 + j / kBlock;
     valid[j] = (u < cam.k.width && v < cam.k.height) ? -1 : 0;
@@ -311,7 +315,7 @@ void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u
     rh.ray.dir_x[j] = static_cast<float>(d.x());
     rh.ray.dir_y[j] = static_cast<float>(d.y());
     rh.ray.dir_z[j] = static_cast<float>(d.z());
-    rh.ray.tnear[j] = 0.f;
+    rh.ray.tnear[j] = near_clip;  // directions have camera z = 1, so t is z
     rh.ray.tfar[j] = std::numeric_limits<float>::infinity();
     rh.ray.time[j] = 0.f;
     rh.ray.mask[j] = 0xFFFFFFFFu;
@@ -353,6 +357,8 @@ Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera,
 void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options,
                        Frame& frame) const {
   const CameraRays cam = camera_rays(k, T_world_camera);
+  if (!std::isfinite(options.near_clip) || options.near_clip < 0) throw Error("render: near_clip must be finite and >= 0");
+  const auto near_clip = static_cast<float>(options.near_clip);
   frame.resize(k.width, k.height);
   const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
   const Impl& impl = *impl_;
@@ -368,7 +374,7 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
             for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {
               const Vec3d dc = cam.camera_dir(u, v);
               const Vec3d d = cam.R_world_camera * dc;
-              RTCRayHit rh = single_ray(cam.origin, d, 0.0, std::numeric_limits<double>::infinity());
+              RTCRayHit rh = single_ray(cam.origin, d, near_clip, std::numeric_limits<double>::infinity());
               rtcIntersect1(impl.rtc, &ctx, &rh);
               if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
                 impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
@@ -383,7 +389,7 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
           if (u0 >= k.width || v0 >= k.height) continue;
           alignas(64) RTCRayHit16 rh;
           alignas(64) int valid[16];
-          fill_packet(rh, valid, cam, u0, v0);
+          fill_packet(rh, valid, cam, u0, v0, near_clip);
           rtcIntersect16(valid, impl.rtc, &ctx, &rh);
           for (int j = 0; j < 16; ++j) {
             if (!valid[j]) continue;
@@ -420,7 +426,7 @@ void RayCaster::render_depth_only(const PinholeIntrinsics& k, const Mat4d& T_wor
           if (u0 >= k.width || v0 >= k.height) continue;
           alignas(64) RTCRayHit16 rh;
           alignas(64) int valid[16];
-          fill_packet(rh, valid, cam, u0, v0);
+          fill_packet(rh, valid, cam, u0, v0, static_cast<float>(RenderOptions{}.near_clip));
           rtcIntersect16(valid, impl.rtc, &ctx, &rh);
           for (int j = 0; j < 16; ++j)
             if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)

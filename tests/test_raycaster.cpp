@@ -308,3 +308,23 @@ TEST(Texture, WrapModesMatchTheSamplerDefinitionEverywhere) {
       }
     }
 }
+
+TEST(RayCaster, ACameraOnASurfaceSeesPastIt) {
+  // The camera centre lies in the plane z = 0 (a wall it stands in); the near clip skips it and
+  // every pixel sees the plane at 2 m, never a hit at depth 0.
+  Scene scene = test::make_plane_scene(2.0, 10.0);
+  Scene wall = test::make_plane_scene(0.0, 10.0);
+  wall.meshes[0].instance_id = 2;
+  scene.meshes.push_back(wall.meshes[0]);
+  scene.instance_names.push_back("wall");
+  const RayCaster caster(scene, 2);
+  for (const RayPath path : {RayPath::kPacket16, RayPath::kSingle}) {
+    RenderOptions options;
+    options.path = path;
+    const Frame f = caster.render(kVga, Mat4d::Identity(), options);
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      ASSERT_NEAR(f.depth[i], 2.0, 1e-5) << i;
+      ASSERT_EQ(f.instance[i], 1) << i;
+    }
+  }
+}

@@ -40,6 +40,9 @@ struct LambertLights {
 enum class RayPath : std::uint8_t { kPacket16, kSingle };
 
 struct RenderOptions {
+  /// Near clipping plane, z in metres: surfaces closer than this are not seen (a camera placed
+  /// exactly on a surface would otherwise see it at depth 0).
+  double near_clip = 1e-3;
   Shading shading = Shading::kLambert;
   LambertLights lights{};
   RayPath path = RayPath::kPacket16;
