@@ -202,6 +202,10 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   if (opt.output.empty()) throw Error("no output folder given (-o)");
   if (opt.threads < 0) throw Error("--threads must be >= 0");
   opt.intrinsics.validate("intrinsics");
+  opt.problems.validate();
+  // A given problem list is read first: a broken one fails before any rendering.
+  std::vector<Problem> problems;
+  if (!opt.problems.from.empty()) problems = read_problems_csv(opt.problems.from);
 
   const fs::path output = fs::absolute(opt.output).lexically_normal();
   const fs::path target = output.has_filename() ? output : output.parent_path();
@@ -287,6 +291,38 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     }
   write_text(tmp / "pairs.csv", pairs);
 
+  // Registration problems over the pairs in the overlap range (or a given list, re-scored).
+  std::vector<Vec3d> centroid_target(n_views * n_views, Vec3d::Zero());
+  for (std::size_t s = 0; s < n_views; ++s) {
+    Vec3d sum = Vec3d::Zero();
+    std::size_t count = 0;
+    for (int v = 0; v < opt.intrinsics.height; ++v)
+      for (int u = 0; u < opt.intrinsics.width; ++u) {
+        const float z = exact_depth[s][static_cast<std::size_t>(v) * static_cast<std::size_t>(opt.intrinsics.width) + static_cast<std::size_t>(u)];
+        if (z > 0.f) {
+          sum += opt.intrinsics.ray_z1(u, v) * double(z);
+          ++count;
+        }
+      }
+    const Vec3d c_source = count ? Vec3d(sum / double(count)) : Vec3d::Zero();
+    for (std::size_t t = 0; t < n_views; ++t) {
+      const Mat4d T_gt = rigid_inverse(rig.T_world_camera[t]) * rig.T_world_camera[s];
+      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * c_source + T_gt.topRightCorner<3, 1>();
+    }
+  }
+  if (!opt.problems.from.empty()) {
+    for (Problem& p : problems) {
+      if (p.source >= n_views || p.target >= n_views || p.source == p.target)
+        throw Error(opt.problems.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) +
+                    " -> " + std::to_string(p.target) + " are not a pair of this dataset's " + std::to_string(n_views) + " views");
+      p.overlap = overlap[p.source * n_views + p.target];  // this dataset's overlap, not the file's
+    }
+  } else {
+    problems = make_problems(opt.problems, n_views, overlap, centroid_target, opt.seed);
+  }
+  write_problems_csv(tmp / "problems.csv", problems);
+  summary.problems = problems.size();
+
   // 5. Trajectories, intrinsics, TUM indexes, manifest.
   std::vector<StampedPose> stamped;
   for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), rig.T_world_camera[i]});
@@ -327,6 +363,19 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   manifest["sensor"] = {{"model", sensor->name()}, {"parameters", sensor->parameters()}};
   manifest["seed"] = opt.seed;
   manifest["rig"] = rig.description;
+  const ProblemSpec& ps = opt.problems;
+  manifest["problems"] = {{"file", "problems.csv"},
+                          {"count", problems.size()},
+                          {"protocol", ps.from.empty() ? ps.protocol : "file"},
+                          {"from", ps.from.string()},
+                          {"min_overlap", ps.min_overlap},
+                          {"max_overlap", ps.max_overlap},
+                          {"perturbations", ps.perturbations},
+                          {"translation_m", {ps.t_lo, ps.t_hi}},
+                          {"rotation_deg", {ps.rot_lo_deg, ps.rot_hi_deg}},
+                          {"grid_rotation_deg", ps.grid_rot_deg},
+                          {"grid_translation_m", ps.grid_trans_m},
+                          {"rng", "KeyedRng(seed, view 0, stream kProblems) at the problem id"}};
   manifest["camera"] = opt.camera;
   manifest["intrinsics"] = intrinsics_json(k);
   const LambertLights& l = opt.render.lights;

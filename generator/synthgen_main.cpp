@@ -63,8 +63,8 @@ int main(int argc, char** argv) {
                                     "Ring/path camera height above the scene's box centre, metres (default: a quarter of the scene's height)");
   app.add_option("--arc", opt.rig.arc_deg, "Path rig: arc of the trajectory in degrees")->capture_default_str();
   app.add_option("--camera", camera, "Intrinsics preset (see --list-cameras)")->capture_default_str();
-  app.add_option("--width", width, "Image width in pixels (overrides the preset; 0 = preset)");
-  app.add_option("--height", height, "Image height in pixels (overrides the preset; 0 = preset)");
+  app.add_option("--width", width, "Image width in pixels (0 = preset); without --fx the focal length scales with it");
+  app.add_option("--height", height, "Image height in pixels (0 = preset); without --fy the focal length scales with it");
   app.add_option("--fx", fx, "Focal length x in pixels (0 = preset)");
   app.add_option("--fy", fy, "Focal length y in pixels (0 = preset)");
   app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
@@ -75,6 +75,20 @@ int main(int argc, char** argv) {
   app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
       ->check(CLI::IsMember({"lambert", "albedo"}))
       ->capture_default_str();
+  std::vector<double> rot_range, trans_range;
+  app.add_option("--protocol", opt.problems.protocol, "Registration problems: thesis (seed 003) | fontana | grid")
+      ->check(CLI::IsMember({"thesis", "fontana", "grid"}))
+      ->capture_default_str();
+  app.add_option("--min-overlap", opt.problems.min_overlap, "Problems only for pairs with at least this overlap")->capture_default_str();
+  app.add_option("--max-overlap", opt.problems.max_overlap, "... and at most this overlap")->capture_default_str();
+  app.add_option("--perturbations", opt.problems.perturbations, "Problems per pair (thesis, fontana)")->capture_default_str();
+  app.add_option("--rot-range", rot_range, "Misplacement angle range lo,hi in degrees (thesis 0,60; fontana 0,30)")->delimiter(',')->expected(2);
+  app.add_option("--trans-range", trans_range, "Translation range lo,hi in metres (thesis: per axis up to hi, 0.5; fontana |t| 0,1)")
+      ->delimiter(',')
+      ->expected(2);
+  app.add_option("--grid-rot", opt.problems.grid_rot_deg, "Grid protocol rotation magnitudes, degrees")->delimiter(',')->capture_default_str();
+  app.add_option("--grid-trans", opt.problems.grid_trans_m, "Grid protocol translation magnitudes, metres")->delimiter(',')->capture_default_str();
+  app.add_option("--problems-from", opt.problems.from, "Re-use the problems of this problems.csv (overlap re-computed)")->check(CLI::ExistingFile);
   app.add_option("--seed", opt.seed, "Random seed (noise, path rig)")->capture_default_str();
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
   app.add_flag("--allow-missing-textures", opt.load.allow_missing_textures,
@@ -103,8 +117,15 @@ int main(int argc, char** argv) {
   try {
     synthreg::PinholeIntrinsics k = synthreg::camera_preset(camera);
     const bool resized = (width > 0 && width != k.width) || (height > 0 && height != k.height);
-    if (width > 0) k.width = width;
-    if (height > 0) k.height = height;
+    // A new size alone means the same camera at another resolution: focal lengths scale with it.
+    if (width > 0) {
+      if (fx <= 0) k.fx *= static_cast<double>(width) / k.width;
+      k.width = width;
+    }
+    if (height > 0) {
+      if (fy <= 0) k.fy *= static_cast<double>(height) / k.height;
+      k.height = height;
+    }
     if (fx > 0) k.fx = fx;
     if (fy > 0) k.fy = fy;
     k.cx = cx >= 0 ? cx : (resized ? 0.5 * (k.width - 1) : k.cx);
@@ -121,6 +142,15 @@ int main(int argc, char** argv) {
       opt.sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
     }
     opt.render.shading = synthreg::shading_from_string(shading);
+    opt.problems.apply_protocol_defaults();
+    if (rot_range.size() == 2) {
+      opt.problems.rot_lo_deg = rot_range[0];
+      opt.problems.rot_hi_deg = rot_range[1];
+    }
+    if (trans_range.size() == 2) {
+      opt.problems.t_lo = trans_range[0];
+      opt.problems.t_hi = trans_range[1];
+    }
     opt.scene = scene;
     opt.output = output;
     opt.command_line = recorded_command_line(argc, argv);
@@ -140,6 +170,7 @@ int main(int argc, char** argv) {
       std::printf("scene:   %s (%zu triangles)\n", s.scene.c_str(), s.triangles);
       std::printf("views:   %d at %dx%d, sensor %s, valid pixels %.1f %%, depth %.3f-%.3f m\n", s.views, opt.intrinsics.width,
                   opt.intrinsics.height, opt.sensor.c_str(), 100.0 * s.mean_valid_fraction, s.min_depth, s.max_depth);
+      std::printf("problems: %zu (%s)\n", s.problems, opt.problems.from.empty() ? opt.problems.protocol.c_str() : "from file");
       std::printf("time:    %.3f s (load %.3f, BVH %.3f, render %.3f, encode+write %.3f)\n", s.seconds_total, s.seconds_load,
                   s.seconds_bvh, s.seconds_render, s.seconds_write);
     }

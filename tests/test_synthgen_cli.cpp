@@ -64,7 +64,7 @@ TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
   ASSERT_EQ(r.code, 0) << r.out;
   const fs::path ds = dir / "ds";
   for (const char* f : {"dataset.json", "camera_intrinsic.json", "groundtruth.txt", "trajectory.log", "rgb.txt", "depth.txt",
-                        "associations.txt", "pairs.csv"})
+                        "associations.txt", "pairs.csv", "problems.csv"})
     EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
   for (int i = 0; i < 3; ++i) {
     const std::string n = "00000" + std::to_string(i);
@@ -185,4 +185,23 @@ TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
   for (const auto& e : fs::directory_iterator(dir.path()))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
   (void)only_logs;
+}
+
+TEST(Synthgen, ProblemsFromAFileAreReusedExactly) {
+  test::TempDir dir("sg_problems");
+  const std::string common = "--views 8 --width 160 --height 120 -q --protocol fontana --perturbations 3 --min-overlap 0.1 ";
+  ASSERT_EQ(run(common + "--seed 1 -o " + (dir / "a").string(), dir.path()).code, 0);
+  const std::string a = read_all(dir / "a/problems.csv");
+  EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 6);
+  // Another seed samples other problems; --problems-from brings the first ones back byte for byte.
+  ASSERT_EQ(run(common + "--seed 2 -o " + (dir / "b").string(), dir.path()).code, 0);
+  EXPECT_NE(read_all(dir / "b/problems.csv"), a);
+  ASSERT_EQ(run(common + "--seed 2 --problems-from " + (dir / "a/problems.csv").string() + " -o " + (dir / "c").string(), dir.path()).code, 0);
+  EXPECT_EQ(read_all(dir / "c/problems.csv"), a);
+  // A list naming views this dataset does not have is refused, and nothing is written.
+  std::ofstream(dir / "bad.csv") << "id,source,target,overlap,t1,t2,t3,t4,t5,t6,t7,t8,t9,t10,t11,t12\n0,0,9,0.5,1,0,0,0,0,1,0,0,0,0,1,0\n";
+  const RunResult r = run(common + "--problems-from " + (dir / "bad.csv").string() + " -o " + (dir / "d").string(), dir.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("bad.csv"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "d"));
 }

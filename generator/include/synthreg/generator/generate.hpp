@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "synthreg/camera.hpp"
+#include "synthreg/generator/problems.hpp"
 #include "synthreg/generator/rig.hpp"
 #include "synthreg/noise/sensor_model.hpp"
 #include "synthreg/ply.hpp"
@@ -47,6 +48,7 @@ struct GenerateOptions {
   std::string sensor = "ideal";
   SensorParams sensor_params;
   RenderOptions render;
+  ProblemSpec problems;
   std::uint64_t seed = 0;
   int threads = 0;                           ///< 0 = all cores; never changes the output
   bool overwrite = false;
@@ -59,6 +61,7 @@ struct GenerateSummary {
   std::filesystem::path scene;
   std::size_t triangles = 0;
   int views = 0;
+  std::size_t problems = 0;
   double mean_valid_fraction = 0.0;
   double min_depth = 0.0, max_depth = 0.0;
   double seconds_load = 0.0, seconds_bvh = 0.0, seconds_render = 0.0, seconds_write = 0.0, seconds_total = 0.0;
