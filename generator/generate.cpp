@@ -184,6 +184,10 @@ void capture_view(const RayCaster& caster, const SensorModel& sensor, const Pinh
 
 PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) {
   PointCloud cloud;
+  const auto n = static_cast<std::size_t>(std::count(v.measured.valid.begin(), v.measured.valid.end(), std::uint8_t{1}));
+  cloud.points.reserve(n);
+  cloud.normals.reserve(n);
+  cloud.colors.reserve(n);
   for (int y = 0; y < k.height; ++y)
     for (int x = 0; x < k.width; ++x) {
       const std::size_t i = v.exact.index(x, y);
