@@ -175,7 +175,7 @@ void capture_view(const RayCaster& caster, const SensorModel& sensor, const Pinh
                   const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& v) {
   v.T_world_camera = T_world_camera;
   caster.render(k, T_world_camera, render, v.exact);
-  const SensorContext context{caster, k, T_world_camera, seed, view};
+  const SensorContext context{caster, k, T_world_camera, seed, view, render};
   v.measured = sensor.measure(v.exact, context);
   if (v.measured.depth.size() != v.exact.size() || v.measured.valid.size() != v.exact.size() ||
       v.measured.color.size() != v.exact.size())

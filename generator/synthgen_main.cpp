@@ -70,7 +70,7 @@ int main(int argc, char** argv) {
   app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
   app.add_option("--cy", cy, "Principal point y (default: preset, or (height-1)/2 if the size changed)");
   app.add_flag("--list-cameras", list_cameras, "List the intrinsics presets and exit");
-  app.add_option("--sensor", opt.sensor, "Sensor model: ideal | gaussian")->capture_default_str();
+  app.add_option("--sensor", opt.sensor, "Sensor model: ideal | gaussian | kinect_v1 | tof (docs/sensors.md)")->capture_default_str();
   app.add_option("--sensor-param", sensor_params, "Sensor parameter override key=value (repeatable)");
   app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
       ->check(CLI::IsMember({"lambert", "albedo"}))

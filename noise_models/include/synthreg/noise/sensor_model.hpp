@@ -23,6 +23,9 @@ struct SensorContext {
   Mat4d T_world_camera;
   std::uint64_t seed = 0;
   std::uint32_t view = 0;
+  /// How the exact frame was rendered; a model that renders again (an offset colour camera)
+  /// uses the same shading so its colours match the frame's.
+  RenderOptions render{};
 };
 
 struct Measurement {

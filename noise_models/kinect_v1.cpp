@@ -1,0 +1,273 @@
+// Kinect v1 structured-light model. Formulas and their sources: docs/sensors/kinect_v1.md and
+// /work/shared/reference/sensors.md §2.1.
+#include "synthreg/noise/kinect_v1.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <utility>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "synthreg/error.hpp"
+#include "synthreg/noise/params.hpp"
+#include "synthreg/rng.hpp"
+
+namespace synthreg {
+
+namespace {
+
+constexpr double kHalfPi = std::numbers::pi / 2.0;
+
+/// Rec. 709 luminance of a linear RGB albedo: a stand-in for the IR reflectance at 830 nm.
+double luminance(const Vec3f& c) { return 0.2126 * c.x() + 0.7152 * c.y() + 0.0722 * c.z(); }
+
+/// Runs body(v) for every image row on at most the caster's thread count. Every row writes
+/// only its own pixels, so the result does not depend on the schedule.
+template <class Body>
+void for_rows(int threads, int height, const Body& body) {
+  tbb::task_arena arena(threads > 0 ? threads : int{tbb::task_arena::automatic});
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, height), [&](const tbb::blocked_range<int>& rows) {
+      for (int v = rows.begin(); v != rows.end(); ++v) body(v);
+    });
+  });
+}
+
+/// Bilinear sample of a colour image at continuous pixel (x, y); 0 outside the image, whose
+/// pixels cover [-0.5, w - 0.5) x [-0.5, h - 0.5) (centres at integers); clamped at the border.
+Vec3f sample_color(const std::vector<Vec3f>& image, int w, int h, double x, double y) {
+  if (!(x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5)) return Vec3f::Zero();
+  x = std::clamp(x, 0.0, static_cast<double>(w - 1));
+  y = std::clamp(y, 0.0, static_cast<double>(h - 1));
+  const int x0 = std::min(static_cast<int>(x), w - 1), y0 = std::min(static_cast<int>(y), h - 1);
+  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
+  const auto ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
+  const auto at = [&](int u, int v) -> const Vec3f& {
+    return image[static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u)];
+  };
+  return (1.f - ay) * ((1.f - ax) * at(x0, y0) + ax * at(x1, y0)) + ay * ((1.f - ax) * at(x0, y1) + ax * at(x1, y1));
+}
+
+/// Two independent standard normals of item `index` from one Philox block (Box-Muller, both
+/// the cosine and the sine branch): half the cost of two KeyedRng::normal calls.
+std::pair<double, double> normal_pair(const KeyedRng& rng, std::uint64_t index) {
+  const auto bits = rng.bits(index, 0);
+  const auto open_unit = [](std::uint32_t hi, std::uint32_t lo) {
+    const std::uint64_t x = (static_cast<std::uint64_t>(hi) << 21) ^ (lo >> 11);
+    return (static_cast<double>(x & ((std::uint64_t{1} << 53) - 1)) + 0.5) * 0x1.0p-53;
+  };
+  const double r = std::sqrt(-2.0 * std::log(open_unit(bits[0], bits[1])));
+  const double a = 2.0 * std::numbers::pi * open_unit(bits[2], bits[3]);
+  return {r * std::cos(a), r * std::sin(a)};
+}
+
+/// Working buffers of one measure() call.
+struct Scratch {
+  std::vector<float> theta;              ///< incidence angle, radians
+  std::vector<std::uint8_t> measurable;  ///< steps 1a and 1b passed
+  std::vector<WorldRay> rays;            ///< shadow ray of each pixel
+  std::vector<std::uint8_t> blocked;     ///< its answer
+  Frame rgb;                             ///< the colour camera's render
+};
+
+}  // namespace
+
+KinectV1Sensor::KinectV1Sensor(const SensorParams& params) {
+  ParamReader reader("kinect_v1", params);
+  reader.read("baseline", baseline_);
+  reader.read("min_depth", min_depth_);
+  reader.read("max_depth", max_depth_);
+  reader.read("max_incidence_deg", max_incidence_deg_);
+  reader.read("min_albedo", min_albedo_);
+  reader.read("subpixel", subpixel_);
+  reader.read("lateral_scale", lateral_scale_);
+  reader.read("axial_scale", axial_scale_);
+  reader.read("edge_threshold", edge_threshold_);
+  reader.read("shadow_epsilon", shadow_epsilon_);
+  reader.read("rgb_offset_x", rgb_offset_x_);
+  reader.read("color_from_ir", color_from_ir_);
+  reader.finish();
+  const std::string where = "sensor 'kinect_v1': ";
+  if (!(baseline_ > 0)) throw Error(where + "baseline must be > 0");
+  if (min_depth_ < 0 || max_depth_ <= min_depth_) throw Error(where + "need 0 <= min_depth < max_depth");
+  if (!(max_incidence_deg_ > 0 && max_incidence_deg_ < 90)) throw Error(where + "max_incidence_deg must be in (0, 90)");
+  if (min_albedo_ < 0) throw Error(where + "min_albedo must be >= 0");
+  if (!(subpixel_ > 0)) throw Error(where + "subpixel must be > 0");
+  if (lateral_scale_ < 0 || axial_scale_ < 0) throw Error(where + "lateral_scale and axial_scale must be >= 0");
+  if (edge_threshold_ < 0) throw Error(where + "edge_threshold must be >= 0");
+  if (!(shadow_epsilon_ > 0 && shadow_epsilon_ < 1)) throw Error(where + "shadow_epsilon must be in (0, 1)");
+  if (color_from_ir_ != 0 && color_from_ir_ != 1) throw Error(where + "color_from_ir must be 0 or 1");
+}
+
+nlohmann::json KinectV1Sensor::parameters() const {
+  return {{"baseline", baseline_},
+          {"min_depth", min_depth_},
+          {"max_depth", max_depth_},
+          {"max_incidence_deg", max_incidence_deg_},
+          {"min_albedo", min_albedo_},
+          {"subpixel", subpixel_},
+          {"lateral_scale", lateral_scale_},
+          {"axial_scale", axial_scale_},
+          {"edge_threshold", edge_threshold_},
+          {"shadow_epsilon", shadow_epsilon_},
+          {"rgb_offset_x", rgb_offset_x_},
+          {"color_from_ir", color_from_ir_},
+          {"sigma_axial", "0.0012 + 0.0019*(z-0.4)^2 + 0.0001/sqrt(z)*theta^2/(pi/2-theta)^2 m (Nguyen 2012)"},
+          {"sigma_lateral", "0.8 + 0.035*theta/(pi/2-theta) px (Nguyen 2012)"},
+          {"quantisation", "z = fx*baseline/(round(subpixel*fx*baseline/z)/subpixel)"}};
+}
+
+double KinectV1Sensor::sigma_axial(double z, double theta) {
+  // Nguyen, Izadi, Lovell 2012, axial model (the form valid over the full angle range).
+  const double g = theta / (kHalfPi - theta);
+  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 / std::sqrt(z) * g * g;
+}
+
+double KinectV1Sensor::sigma_lateral_px(double theta) {
+  // Nguyen, Izadi, Lovell 2012, lateral model in pixels.
+  return 0.8 + 0.035 * theta / (kHalfPi - theta);
+}
+
+Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& context) const {
+  const PinholeIntrinsics& k = context.intrinsics;
+  const int w = exact.width, h = exact.height;
+  if (w != k.width || h != k.height || exact.size() != k.pixel_count())
+    throw Error("sensor 'kinect_v1': frame size " + std::to_string(w) + "x" + std::to_string(h) +
+                " does not match the intrinsics " + std::to_string(k.width) + "x" + std::to_string(k.height));
+  const std::size_t n = exact.size();
+  const int threads = context.caster.threads();
+  const double max_theta = max_incidence_deg_ * std::numbers::pi / 180.0;
+
+  // Per-thread scratch buffers, reused across calls so that a view allocates nothing once the
+  // image size is known (the generator measures one view after another on the same thread).
+  // The lambdas below run on other threads, where the name of a thread_local would mean their
+  // own instance: they must see this thread's buffers through the reference. No other
+  // measure() can start on this thread while it waits: every wait below is inside a
+  // task_arena (ours or the caster's), which runs only that arena's tasks.
+  thread_local Scratch scratch_of_this_thread;
+  Scratch& scratch = scratch_of_this_thread;
+  std::vector<float>& theta = scratch.theta;
+  std::vector<std::uint8_t>& measurable = scratch.measurable;
+  std::vector<WorldRay>& rays = scratch.rays;
+  std::vector<std::uint8_t>& blocked = scratch.blocked;
+  theta.resize(n);
+  measurable.resize(n);
+  rays.resize(n);
+  blocked.resize(n);
+
+  // Step 1a: what the IR camera can decode from the exact surface alone: a hit, bright
+  // enough, not beyond the grazing limit. θ is kept for the noise models.
+  // Step 1b, its rays: projector shadow (BlenSor kinect.py, render_kinect): the pattern reaches
+  // P only if nothing lies between the projector centre O and P: the ray O + t (P - O),
+  // t in [0, 1 - eps]. One ray slot per pixel; a zero direction marks "no ray" (the caster
+  // skips it and reports it unblocked).
+  const Mat3d R_world_camera = context.T_world_camera.topLeftCorner<3, 3>();
+  const Vec3d t_world_camera = context.T_world_camera.topRightCorner<3, 1>();
+  const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
+  for_rows(threads, h, [&](int v) {
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = exact.index(u, v);
+      theta[i] = 0.f;
+      measurable[i] = 0;
+      rays[i] = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
+      if (!(exact.depth[i] > 0.f)) continue;
+      const Vec3d ray_z1 = k.ray_z1(u, v);
+      const double cos_theta = std::min(1.0, std::abs(ray_z1.normalized().dot(exact.normal[i].cast<double>())));
+      theta[i] = static_cast<float>(std::acos(cos_theta));
+      if (theta[i] > max_theta || luminance(exact.albedo[i]) < min_albedo_) continue;
+      measurable[i] = 1;
+      const Vec3d p_world = R_world_camera * (static_cast<double>(exact.depth[i]) * ray_z1) + t_world_camera;
+      rays[i] = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
+    }
+  });
+  // Step 1b: all shadow rays in one batch.
+  context.caster.occluded(rays, blocked);
+  for (std::size_t i = 0; i < n; ++i) measurable[i] = static_cast<std::uint8_t>(measurable[i] & (blocked[i] ^ 1u));
+
+  // Steps 2-5 per pixel.
+  const KeyedRng lateral_rng(context.seed, context.view, RngStream::kLateralNoise);
+  const KeyedRng axial_rng(context.seed, context.view, RngStream::kDepthNoise);
+  const double fb = k.fx * baseline_;
+  Measurement m;
+  m.depth.assign(n, 0.f);
+  m.valid.assign(n, 0);
+  for_rows(threads, h, [&](int v) {
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = exact.index(u, v);
+      if (!measurable[i]) continue;
+      const double th = theta[i];
+      // Step 2: lateral noise as a jittered lookup of the exact depth image (as Barron & Malik /
+      // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) from Nguyen 2012).
+      const double s_lat = lateral_scale_ * sigma_lateral_px(th);
+      const auto [n_u, n_v] = normal_pair(lateral_rng, i);
+      const double us = std::clamp(u + s_lat * n_u, 0.0, static_cast<double>(w - 1));
+      const double vs = std::clamp(v + s_lat * n_v, 0.0, static_cast<double>(h - 1));
+      const int u0 = std::min(static_cast<int>(us), w - 1), v0 = std::min(static_cast<int>(vs), h - 1);
+      const int u1 = std::min(u0 + 1, w - 1), v1 = std::min(v0 + 1, h - 1);
+      const std::size_t q[4] = {exact.index(u0, v0), exact.index(u1, v0), exact.index(u0, v1), exact.index(u1, v1)};
+      double z = 0.0;
+      if (measurable[q[0]] && measurable[q[1]] && measurable[q[2]] && measurable[q[3]]) {
+        const double z_lo = std::min({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
+        const double z_hi = std::max({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
+        if (z_hi - z_lo <= edge_threshold_ * z_lo) {
+          // Inverse depth is affine in (u, v) on a plane, so this is exact on planar patches.
+          const double a = us - u0, b = vs - v0;
+          const double inv = (1 - b) * ((1 - a) / exact.depth[q[0]] + a / exact.depth[q[1]]) +
+                             b * ((1 - a) / exact.depth[q[2]] + a / exact.depth[q[3]]);
+          z = 1.0 / inv;
+        }
+      }
+      if (z == 0.0) {
+        // Across a depth edge or next to an unmeasurable pixel: nearest pixel, never a blend.
+        const std::size_t j = exact.index(static_cast<int>(std::lround(us)), static_cast<int>(std::lround(vs)));
+        if (!measurable[j]) continue;
+        z = exact.depth[j];
+      }
+      // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
+      z += axial_scale_ * sigma_axial(z, th) * axial_rng.normal(i);
+      if (!(z > 0.0)) continue;
+      // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps).
+      const double d_q = std::round(subpixel_ * fb / z) / subpixel_;
+      if (!(d_q > 0.0)) continue;
+      const double z_out = fb / d_q;
+      // Step 5: working range.
+      if (z_out < min_depth_ || z_out > max_depth_) continue;
+      m.depth[i] = static_cast<float>(z_out);
+      m.valid[i] = 1;
+    }
+  });
+
+  // Colour.
+  if (color_from_ir_ != 0) {
+    m.color = exact.color;
+    return m;
+  }
+  // The colour camera: same intrinsics and orientation, offset rgb_offset_x along IR +x.
+  Mat4d T_ir_rgb = Mat4d::Identity();
+  T_ir_rgb(0, 3) = rgb_offset_x_;
+  const RenderOptions& options = context.render;  // the IR frame's shading, so colours agree
+  Frame& rgb = scratch.rgb;
+  context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
+  // Registration as the Kinect driver does it: each depth point is reprojected into the colour
+  // camera and takes the colour found there (no visibility test, so a point hidden from the
+  // colour camera takes the occluder's colour, as on the device). Pixels without a measurement
+  // use the exact surface so that the colour image stays complete.
+  m.color.assign(n, Vec3f::Zero());
+  for_rows(threads, h, [&](int v) {
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = exact.index(u, v);
+      const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
+      if (!(z > 0.0)) continue;
+      const Vec3d p_rgb = z * k.ray_z1(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0);
+      if (!(p_rgb.z() > 0.0)) continue;
+      const Vec2d px = k.project(p_rgb);
+      m.color[i] = sample_color(rgb.color, w, h, px.x(), px.y());
+    }
+  });
+  return m;
+}
+
+}  // namespace synthreg
