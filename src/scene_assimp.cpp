@@ -47,8 +47,8 @@ namespace Assimp {
 // abort into an exception, which Importer::ReadFile reports as a failed import.
 void aiAssertViolation(const char* expression, const char* file, int line);
 void aiAssertViolation(const char* expression, const char* file, int line) {
-  throw std::runtime_error(std::string("internal assertion '") + (expression ? expression : "?") + "' failed at " + (file ? file : "?") +
-                           ":" + std::to_string(line));
+  throw std::runtime_error(std::string("internal assertion '") + (expression ? expression : "?") + "' failed at " +
+                           (file ? file : "?") + ":" + std::to_string(line));
 }
 
 }  // namespace Assimp
@@ -86,9 +86,11 @@ std::uint8_t float_to_u8(float v) {
 
 std::optional<Rgba8Image> read_rgba8(OIIO::ImageInput& in, std::string& reason) {
   const OIIO::ImageSpec& spec = in.spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > kMaxTextureSide || spec.height > kMaxTextureSide ||
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > kMaxTextureSide ||
+      spec.height > kMaxTextureSide ||
       static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) > kMaxTexturePixels) {
-    reason = "unsupported image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) + "x" + std::to_string(spec.nchannels);
+    reason = "unsupported image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) + "x" +
+             std::to_string(spec.nchannels);
     return std::nullopt;
   }
   const std::size_t pixels = static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height);
@@ -153,7 +155,8 @@ std::string guess_extension(const std::uint8_t* data, std::size_t size, const st
   return "tga";  // the one common format without a signature
 }
 
-std::optional<Rgba8Image> decode_memory(const std::uint8_t* data, std::size_t size, const std::string& hint, std::string& reason) {
+std::optional<Rgba8Image> decode_memory(const std::uint8_t* data, std::size_t size, const std::string& hint,
+                                        std::string& reason) {
   OIIO::Filesystem::IOMemReader memory(data, size);  // must outlive the ImageInput
   auto in = OIIO::ImageInput::open("embedded." + guess_extension(data, size, hint), nullptr, &memory);
   if (!in) {
@@ -194,9 +197,12 @@ std::optional<Rgba8Image> decode_embedded(const aiTexture& texture, std::string&
 Wrap to_wrap(aiTextureMapMode mode) {
   switch (mode) {
     case aiTextureMapMode_Clamp:
-    case aiTextureMapMode_Decal: return Wrap::kClampToEdge;
-    case aiTextureMapMode_Mirror: return Wrap::kMirroredRepeat;
-    default: return Wrap::kRepeat;
+    case aiTextureMapMode_Decal:
+      return Wrap::kClampToEdge;
+    case aiTextureMapMode_Mirror:
+      return Wrap::kMirroredRepeat;
+    default:
+      return Wrap::kRepeat;
   }
 }
 
@@ -221,8 +227,12 @@ class Converter {
   }
 
  private:
-  [[noreturn]] void fail(const std::string& element, const std::string& reason) const { throw file_error(file_, element, reason); }
-  void warn(const std::string& element, const std::string& reason) { scene_.warnings.push_back(file_ + ": " + element + ": " + reason); }
+  [[noreturn]] void fail(const std::string& element, const std::string& reason) const {
+    throw file_error(file_, element, reason);
+  }
+  void warn(const std::string& element, const std::string& reason) {
+    scene_.warnings.push_back(file_ + ": " + element + ": " + reason);
+  }
 
   // -- materials ------------------------------------------------------------------------------
 
@@ -237,7 +247,8 @@ class Converter {
         continue;
       }
       aiString name;
-      m.name = mat->Get(AI_MATKEY_NAME, name) == AI_SUCCESS && name.length > 0 ? name.C_Str() : "material[" + std::to_string(i) + "]";
+      m.name =
+          mat->Get(AI_MATKEY_NAME, name) == AI_SUCCESS && name.length > 0 ? name.C_Str() : "material[" + std::to_string(i) + "]";
       const std::string element = describe("material", i, m.name);
       aiColor4D c(1.f, 1.f, 1.f, 1.f);
       if (mat->Get(AI_MATKEY_BASE_COLOR, c) != AI_SUCCESS) {
@@ -248,7 +259,8 @@ class Converter {
       if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS) c.a *= opacity;
       m.base_color = Vec4f(c.r, c.g, c.b, c.a);
       if (!m.base_color.allFinite()) fail(element, "diffuse colour is not finite");
-      const aiTextureType type = mat->GetTextureCount(aiTextureType_BASE_COLOR) > 0 ? aiTextureType_BASE_COLOR : aiTextureType_DIFFUSE;
+      const aiTextureType type =
+          mat->GetTextureCount(aiTextureType_BASE_COLOR) > 0 ? aiTextureType_BASE_COLOR : aiTextureType_DIFFUSE;
       if (mat->GetTextureCount(type) > 0) {
         aiString path;
         unsigned uv_index = 0;
@@ -271,7 +283,8 @@ class Converter {
     if (!reference.empty() && reference[0] == '*') {
       // Parsed here rather than by aiScene::GetEmbeddedTexture, whose atoi overflows on junk.
       const std::string digits = reference.substr(1);
-      if (digits.empty() || digits.size() > 9 || !std::all_of(digits.begin(), digits.end(), [](unsigned char ch) { return std::isdigit(ch); }))
+      if (digits.empty() || digits.size() > 9 ||
+          !std::all_of(digits.begin(), digits.end(), [](unsigned char ch) { return std::isdigit(ch); }))
         return nullptr;
       const auto index = static_cast<unsigned>(std::stoul(digits));
       return index < ai_.mNumTextures ? ai_.mTextures[index] : nullptr;
@@ -310,8 +323,10 @@ class Converter {
         std::error_code ec;
         return fs::is_regular_file(p, ec);
       });
-      if (found == candidates.end()) reason = "file '" + fs::absolute(primary).string() + "' not found";
-      else image = decode_file(*found, reason);
+      if (found == candidates.end())
+        reason = "file '" + fs::absolute(primary).string() + "' not found";
+      else
+        image = decode_file(*found, reason);
     }
     int result = -1;
     if (image) {
@@ -402,7 +417,8 @@ class Converter {
       }
       for (unsigned k = 0; k < 3; ++k) {
         if (face.mIndices[k] >= n)
-          fail(element, "face " + std::to_string(f) + " index " + std::to_string(face.mIndices[k]) + " is out of range (" + std::to_string(n) + " vertices)");
+          fail(element, "face " + std::to_string(f) + " index " + std::to_string(face.mIndices[k]) + " is out of range (" +
+                            std::to_string(n) + " vertices)");
         mesh.indices.push_back(face.mIndices[k]);
       }
     }
@@ -419,10 +435,11 @@ class Converter {
     for (std::size_t i = 0; i < n; ++i) {
       const aiVector3D& v = m.mVertices[i];
       if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
-        fail(element, "vertex " + std::to_string(i) + " has a non-finite position (" + std::to_string(v.x) + ", " + std::to_string(v.y) + ", " +
-                          std::to_string(v.z) + ")");
+        fail(element, "vertex " + std::to_string(i) + " has a non-finite position (" + std::to_string(v.x) + ", " +
+                          std::to_string(v.y) + ", " + std::to_string(v.z) + ")");
       mesh.positions[i] = (A * Vec3d(v.x, v.y, v.z) + t).cast<float>();
-      if (!mesh.positions[i].allFinite()) fail(element, "vertex " + std::to_string(i) + " is not finite after the node transform");
+      if (!mesh.positions[i].allFinite())
+        fail(element, "vertex " + std::to_string(i) + " is not finite after the node transform");
     }
     if (m.mNormals != nullptr) mesh.normals = normals(m, element, A, det);
     for (unsigned set = 0; set < 2; ++set) {
@@ -432,7 +449,8 @@ class Converter {
       for (std::size_t i = 0; i < n; ++i) {
         const aiVector3D& c = m.mTextureCoords[set][i];
         uv[i] = Eigen::Vector2f(c.x, 1.f - c.y);
-        if (!uv[i].allFinite()) fail(element, "UV set " + std::to_string(set) + " element " + std::to_string(i) + " is not finite");
+        if (!uv[i].allFinite())
+          fail(element, "UV set " + std::to_string(set) + " element " + std::to_string(i) + " is not finite");
       }
     }
     if (m.mColors[0] != nullptr) {
@@ -494,8 +512,8 @@ void check_ply_header(const fs::path& path, const std::string& file) {
   std::transform(magic.begin(), magic.end(), magic.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (in.gcount() != 3 || magic != "ply") return;  // not PLY: assimp decides by content
   in.seekg(0);
-  static const std::array<std::string, 16> kTypes = {"char",  "uchar",  "short", "ushort", "int",     "uint",    "float",   "double",
-                                                     "int8",  "uint8",  "int16", "uint16", "int32",   "uint32",  "float32", "float64"};
+  static const std::array<std::string, 16> kTypes = {"char", "uchar", "short", "ushort", "int",   "uint",   "float",   "double",
+                                                     "int8", "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
   const auto is_type = [](const std::string& t) { return std::find(kTypes.begin(), kTypes.end(), t) != kTypes.end(); };
   const auto is_count = [](const std::string& t) {
     return !t.empty() && t.size() < 19 && std::all_of(t.begin(), t.end(), [](unsigned char c) { return std::isdigit(c); });
@@ -515,12 +533,14 @@ void check_ply_header(const fs::path& path, const std::string& file) {
     if (number == 0) {
       ok = w.size() == 1;
     } else if (number == 1) {
-      ok = w.size() == 3 && w[0] == "format" && (w[1] == "ascii" || w[1] == "binary_little_endian" || w[1] == "binary_big_endian");
+      ok =
+          w.size() == 3 && w[0] == "format" && (w[1] == "ascii" || w[1] == "binary_little_endian" || w[1] == "binary_big_endian");
     } else if (!w.empty() && w[0] == "element") {
       ok = w.size() == 3 && is_count(w[2]);
       have_element = true;
     } else if (!w.empty() && w[0] == "property") {
-      ok = have_element && ((w.size() == 3 && is_type(w[1])) || (w.size() == 5 && w[1] == "list" && is_type(w[2]) && is_type(w[3])));
+      ok = have_element &&
+           ((w.size() == 3 && is_type(w[1])) || (w.size() == 5 && w[1] == "list" && is_type(w[2]) && is_type(w[3])));
     } else if (!w.empty() && w[0] == "end_header") {
       if (w.size() == 1) return;
     } else {
@@ -536,14 +556,15 @@ Scene import(const fs::path& path, const LoadOptions& options) {
   check_ply_header(path, file);  // whatever the extension: assimp detects PLY by content too
   Assimp::Importer importer;
   // Points and lines are kept through SortByPType so that dropping them can be reported.
-  const unsigned flags = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType |
-                         aiProcess_ValidateDataStructure;
+  const unsigned flags =
+      aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure;
   const aiScene* ai = importer.ReadFile(file, flags);
   if (ai == nullptr) {
     const std::string why = importer.GetErrorString();
     throw file_error(file, "", "assimp: " + (why.empty() ? std::string("import failed") : why));
   }
-  if ((ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0) throw file_error(file, "", "assimp imported an incomplete scene (no meshes)");
+  if ((ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE) != 0)
+    throw file_error(file, "", "assimp imported an incomplete scene (no meshes)");
   Scene scene;
   Converter(*ai, file, path.parent_path(), options, scene).run();
   return scene;

@@ -50,12 +50,10 @@ using Bytes = std::vector<std::uint8_t>;
 
 // glTF binary data is little-endian whatever the host is; bytes are assembled one by one so
 // that unaligned accessors are not undefined behaviour either.
-std::uint16_t load_u16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
+std::uint16_t load_u16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
 std::uint32_t load_u32(const std::uint8_t* p) {
-  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
-         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) | (static_cast<std::uint32_t>(p[2]) << 16) |
+         (static_cast<std::uint32_t>(p[3]) << 24);
 }
 void store_u32(Bytes& out, std::uint32_t v) {
   for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
@@ -153,9 +151,12 @@ std::string percent_decode(const std::string& uri) {
 std::string escape_for_tinygltf(const std::string& path) {
   std::string out;
   for (const char c : path) {
-    if (c == '%') out += "%25";
-    else if (c == '+') out += "%2B";
-    else out += c;
+    if (c == '%')
+      out += "%25";
+    else if (c == '+')
+      out += "%2B";
+    else
+      out += c;
   }
   return out;
 }
@@ -173,13 +174,13 @@ std::optional<Bytes> read_whole_file(const fs::path& path) {
 // ---------------------------------------------------------------------------------------------
 // Container: .gltf text or .glb chunks
 
-constexpr std::uint32_t kGlbMagic = 0x46546C67;      // "glTF"
-constexpr std::uint32_t kChunkJson = 0x4E4F534A;     // "JSON"
-constexpr std::uint32_t kChunkBin = 0x004E4942;      // "BIN\0"
+constexpr std::uint32_t kGlbMagic = 0x46546C67;   // "glTF"
+constexpr std::uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
+constexpr std::uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
 
 struct Document {
   Json json;
-  Bytes bin;            ///< the GLB BIN chunk, empty for .gltf
+  Bytes bin;  ///< the GLB BIN chunk, empty for .gltf
   bool binary = false;
 };
 
@@ -195,13 +196,15 @@ Json parse_json(const std::uint8_t* begin, const std::uint8_t* end, const std::s
 
 Document parse_glb(const Bytes& bytes, const std::string& file) {
   const std::size_t size = bytes.size();
-  if (size < 12) throw file_error(file, "GLB header", "truncated: the file has " + std::to_string(size) + " bytes, the header alone needs 12");
+  if (size < 12)
+    throw file_error(file, "GLB header", "truncated: the file has " + std::to_string(size) + " bytes, the header alone needs 12");
   if (load_u32(bytes.data()) != kGlbMagic) throw file_error(file, "GLB header", "not a binary glTF file (bad magic)");
   const std::uint32_t version = load_u32(bytes.data() + 4);
   if (version != 2) throw file_error(file, "GLB header", "GLB version " + std::to_string(version) + " is not supported (2 only)");
   const std::size_t length = load_u32(bytes.data() + 8);
   if (length > size)
-    throw file_error(file, "GLB header", "truncated: the header says " + std::to_string(length) + " bytes, the file has " + std::to_string(size));
+    throw file_error(file, "GLB header",
+                     "truncated: the header says " + std::to_string(length) + " bytes, the file has " + std::to_string(size));
   Document doc;
   doc.binary = true;
   bool have_json = false, have_bin = false;
@@ -211,8 +214,9 @@ Document parse_glb(const Bytes& bytes, const std::string& file) {
     const std::uint32_t type = load_u32(bytes.data() + offset + 4);
     const std::string element = "GLB chunk " + std::to_string(chunk);
     if (chunk_length > length - offset - 8)
-      throw file_error(file, element, "truncated: the chunk needs " + std::to_string(chunk_length) + " bytes, " +
-                                          std::to_string(length - offset - 8) + " are left");
+      throw file_error(file, element,
+                       "truncated: the chunk needs " + std::to_string(chunk_length) + " bytes, " +
+                           std::to_string(length - offset - 8) + " are left");
     const std::uint8_t* data = bytes.data() + offset + 8;
     if (chunk == 0) {
       if (type != kChunkJson) throw file_error(file, element, "the first chunk must be JSON");
@@ -263,8 +267,8 @@ class DocumentChecker {
   std::map<std::size_t, fs::path> run(std::vector<std::string>& warnings) {
     check_asset();
     check_extensions(warnings);
-    for (const char* key : {"scenes", "nodes", "meshes", "accessors", "bufferViews", "buffers", "materials",
-                            "textures", "images", "samplers", "cameras", "skins", "animations"})
+    for (const char* key : {"scenes", "nodes", "meshes", "accessors", "bufferViews", "buffers", "materials", "textures", "images",
+                            "samplers", "cameras", "skins", "animations"})
       check_array_of_objects(key);
     check_scenes();
     check_nodes();
@@ -305,7 +309,8 @@ class DocumentChecker {
     if (!it->is_array()) fail(key, "must be an array, got " + std::string(it->type_name()));
     for (std::size_t i = 0; i < it->size(); ++i) {
       const Json& obj = (*it)[i];
-      if (!obj.is_object()) fail(std::string(key) + "[" + std::to_string(i) + "]", "must be an object, got " + std::string(obj.type_name()));
+      if (!obj.is_object())
+        fail(std::string(key) + "[" + std::to_string(i) + "]", "must be an object, got " + std::string(obj.type_name()));
       const auto name = obj.find("name");
       if (name != obj.end() && !name->is_string())
         fail(std::string(key) + "[" + std::to_string(i) + "]", "'name' must be a string, got " + std::string(name->type_name()));
@@ -318,7 +323,8 @@ class DocumentChecker {
       if (required) fail(element, std::string("required property '") + key + "' is missing");
       return std::nullopt;
     }
-    if (!is_uint(*it)) fail(element, std::string("'") + key + "' must be a non-negative integer, got " + printable(it->dump(), 40));
+    if (!is_uint(*it))
+      fail(element, std::string("'") + key + "' must be a non-negative integer, got " + printable(it->dump(), 40));
     return it->get<std::uint64_t>();
   }
 
@@ -353,7 +359,8 @@ class DocumentChecker {
     for (const Json& v : *it)
       if (!v.is_number()) fail(element, std::string("'") + key + "' must be an array of " + std::to_string(size) + " numbers");
   }
-  void check_type(const Json& obj, const char* key, Json::value_t type, const char* type_label, const std::string& element) const {
+  void check_type(const Json& obj, const char* key, Json::value_t type, const char* type_label,
+                  const std::string& element) const {
     const auto it = obj.find(key);
     if (it == obj.end()) return;
     const bool ok = type == Json::value_t::number_float ? it->is_number() : it->type() == type;
@@ -380,8 +387,7 @@ class DocumentChecker {
         const bool required = std::string(key) == "extensionsRequired";
         // Only base colour is rendered, so material and lighting extensions are harmless.
         const bool harmless = name.rfind("KHR_materials_", 0) == 0 || name == "KHR_lights_punctual";
-        if (required && !harmless)
-          fail(key, "the file requires extension '" + printable(name, 80) + "', which is not supported");
+        if (required && !harmless) fail(key, "the file requires extension '" + printable(name, 80) + "', which is not supported");
         if (!required && name == "KHR_texture_transform")
           warnings.push_back(file_ + ": KHR_texture_transform is ignored: texture coordinates are used untransformed");
       }
@@ -400,8 +406,8 @@ class DocumentChecker {
       if (!doc_.binary) fail(element, "has no 'uri' (only a .glb may embed its buffer)");
       if (i != 0) fail(element, "has no 'uri' (only buffer 0 may refer to the GLB binary chunk)");
       if (doc_.bin.size() < length)
-        fail(element, "'byteLength' is " + std::to_string(length) + " but the GLB binary chunk has " + std::to_string(doc_.bin.size()) +
-                          " bytes");
+        fail(element, "'byteLength' is " + std::to_string(length) + " but the GLB binary chunk has " +
+                          std::to_string(doc_.bin.size()) + " bytes");
     }
   }
 
@@ -418,7 +424,8 @@ class DocumentChecker {
       if (uri.rfind("data:", 0) == 0) {
         static const std::array<std::string, 2> kHeaders = {"data:application/octet-stream;base64,",
                                                             "data:application/gltf-buffer;base64,"};
-        const auto header = std::find_if(kHeaders.begin(), kHeaders.end(), [&](const std::string& h) { return uri.rfind(h, 0) == 0; });
+        const auto header =
+            std::find_if(kHeaders.begin(), kHeaders.end(), [&](const std::string& h) { return uri.rfind(h, 0) == 0; });
         if (header == kHeaders.end()) fail(element, "data URI must be 'data:application/octet-stream;base64,...'");
         std::size_t decoded = 0;
         if (!base64_decode(uri, header->size(), nullptr, &decoded)) fail(element, "data URI is not valid base64");
@@ -433,7 +440,8 @@ class DocumentChecker {
       const std::uintmax_t size = fs::file_size(path, ec);
       if (ec) fail(element, "cannot read file '" + path.string() + "'");
       if (size != length)
-        fail(element, "file '" + path.string() + "' has " + std::to_string(size) + " bytes but 'byteLength' is " + std::to_string(length));
+        fail(element,
+             "file '" + path.string() + "' has " + std::to_string(size) + " bytes but 'byteLength' is " + std::to_string(length));
       buffer_paths_[i] = path;
     }
   }
@@ -448,12 +456,14 @@ class DocumentChecker {
       const std::uint64_t length = *get_uint(v, "byteLength", element, true);
       if (length == 0) fail(element, "'byteLength' must be at least 1");
       const std::uint64_t offset = get_uint(v, "byteOffset", element, false).value_or(0);
-      if (const auto stride = get_uint(v, "byteStride", element, false); stride && (*stride < 4 || *stride > 252 || *stride % 4 != 0))
+      if (const auto stride = get_uint(v, "byteStride", element, false);
+          stride && (*stride < 4 || *stride > 252 || *stride % 4 != 0))
         fail(element, "'byteStride' " + std::to_string(*stride) + " must be a multiple of 4 in [4, 252]");
       const std::uint64_t buffer_length = buffers.at(buffer).at("byteLength").get<std::uint64_t>();
       if (offset > buffer_length || length > buffer_length - offset)
-        fail(element, "bytes [" + std::to_string(offset) + ", " + std::to_string(offset + length) + ") extend past the end of buffer " +
-                          std::to_string(buffer) + " (" + std::to_string(buffer_length) + " bytes)");
+        fail(element, "bytes [" + std::to_string(offset) + ", " + std::to_string(offset + length) +
+                          ") extend past the end of buffer " + std::to_string(buffer) + " (" + std::to_string(buffer_length) +
+                          " bytes)");
     }
   }
 
@@ -523,7 +533,8 @@ class DocumentChecker {
 
   void check_scenes() const {
     const Json& scenes = array("scenes");
-    for (std::size_t i = 0; i < scenes.size(); ++i) check_index_array(scenes[i], "nodes", "nodes", element_name("scene", i, scenes[i]));
+    for (std::size_t i = 0; i < scenes.size(); ++i)
+      check_index_array(scenes[i], "nodes", "nodes", element_name("scene", i, scenes[i]));
     check_index(root_, "scene", "scenes", "document");
   }
 
@@ -605,8 +616,10 @@ std::string tinygltf_shadowed_by() {
     const bool have_self = dladdr(reinterpret_cast<void*>(&printable), &self) != 0 && self.dli_fname != nullptr;
     for (const char* symbol :
          {"_ZN8tinygltf8TinyGLTF14LoadFromStringEPNS_5ModelEPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES9_PKcjRKS8_j",
-          "_ZN8tinygltf8TinyGLTF19LoadASCIIFromStringEPNS_5ModelEPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES9_PKcjRKS8_j",
-          "_ZN8tinygltf8TinyGLTF20LoadBinaryFromMemoryEPNS_5ModelEPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES9_PKhjRKS8_j",
+          "_ZN8tinygltf8TinyGLTF19LoadASCIIFromStringEPNS_5ModelEPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES9_"
+          "PKcjRKS8_j",
+          "_ZN8tinygltf8TinyGLTF20LoadBinaryFromMemoryEPNS_5ModelEPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES9_"
+          "PKhjRKS8_j",
           "_ZN8tinygltf13LoadImageDataEPNS_5ImageEiPNSt7__cxx1112basic_stringIcSt11char_traitsIcESaIcEEES8_iiPKhiPv"}) {
       void* address = dlsym(RTLD_DEFAULT, symbol);
       Dl_info info{};
@@ -628,8 +641,9 @@ bool refuse_image(tinygltf::Image*, const int, std::string* err, std::string*, i
 /// Parses the checked document. `json` has no "images" and absolute, escaped buffer URIs.
 tinygltf::Model run_tinygltf(const Json& json, const Document& doc, const std::string& file, std::vector<std::string>& warnings) {
   if (const std::string culprit = tinygltf_shadowed_by(); !culprit.empty())
-    throw file_error(file, "", "tinygltf is shadowed by the incompatible copy inside " + culprit +
-                                   " (link synthreg_core with TinyGLTF::TinyGLTF before assimp::assimp)");
+    throw file_error(file, "",
+                     "tinygltf is shadowed by the incompatible copy inside " + culprit +
+                         " (link synthreg_core with TinyGLTF::TinyGLTF before assimp::assimp)");
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&refuse_image, nullptr);
   tinygltf::Model model;
@@ -639,10 +653,12 @@ tinygltf::Model run_tinygltf(const Json& json, const Document& doc, const std::s
   // Buffer URIs are absolute already, so no base directory: tinygltf must not search for files.
   if (doc.binary) {
     const Bytes glb = make_glb(text, doc.bin);
-    if (glb.size() > std::numeric_limits<unsigned int>::max()) throw file_error(file, "", "files of 4 GiB or more are not supported");
+    if (glb.size() > std::numeric_limits<unsigned int>::max())
+      throw file_error(file, "", "files of 4 GiB or more are not supported");
     ok = loader.LoadBinaryFromMemory(&model, &err, &warn, glb.data(), static_cast<unsigned int>(glb.size()), "");
   } else {
-    if (text.size() > std::numeric_limits<unsigned int>::max()) throw file_error(file, "", "files of 4 GiB or more are not supported");
+    if (text.size() > std::numeric_limits<unsigned int>::max())
+      throw file_error(file, "", "files of 4 GiB or more are not supported");
     ok = loader.LoadASCIIFromString(&model, &err, &warn, text.data(), static_cast<unsigned int>(text.size()), "");
   }
   if (!ok) {
@@ -660,45 +676,62 @@ tinygltf::Model run_tinygltf(const Json& json, const Document& doc, const std::s
 std::size_t component_size(int type) {
   switch (type) {
     case TINYGLTF_COMPONENT_TYPE_BYTE:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return 1;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return 1;
     case TINYGLTF_COMPONENT_TYPE_SHORT:
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return 2;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return 2;
     case TINYGLTF_COMPONENT_TYPE_INT:
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return 4;
-    case TINYGLTF_COMPONENT_TYPE_DOUBLE: return 8;
-    default: return 0;
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return 4;
+    case TINYGLTF_COMPONENT_TYPE_DOUBLE:
+      return 8;
+    default:
+      return 0;
   }
 }
 
 int component_count(int type) {
   switch (type) {
-    case TINYGLTF_TYPE_SCALAR: return 1;
-    case TINYGLTF_TYPE_VEC2: return 2;
-    case TINYGLTF_TYPE_VEC3: return 3;
+    case TINYGLTF_TYPE_SCALAR:
+      return 1;
+    case TINYGLTF_TYPE_VEC2:
+      return 2;
+    case TINYGLTF_TYPE_VEC3:
+      return 3;
     case TINYGLTF_TYPE_VEC4:
-    case TINYGLTF_TYPE_MAT2: return 4;
-    case TINYGLTF_TYPE_MAT3: return 9;
-    case TINYGLTF_TYPE_MAT4: return 16;
-    default: return 0;
+    case TINYGLTF_TYPE_MAT2:
+      return 4;
+    case TINYGLTF_TYPE_MAT3:
+      return 9;
+    case TINYGLTF_TYPE_MAT4:
+      return 16;
+    default:
+      return 0;
   }
 }
 
 std::string component_type_name(int type) {
   switch (type) {
-    case TINYGLTF_COMPONENT_TYPE_BYTE: return "BYTE";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return "UNSIGNED_BYTE";
-    case TINYGLTF_COMPONENT_TYPE_SHORT: return "SHORT";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: return "UNSIGNED_SHORT";
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: return "UNSIGNED_INT";
-    case TINYGLTF_COMPONENT_TYPE_FLOAT: return "FLOAT";
-    default: return "component type " + std::to_string(type);
+    case TINYGLTF_COMPONENT_TYPE_BYTE:
+      return "BYTE";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return "UNSIGNED_BYTE";
+    case TINYGLTF_COMPONENT_TYPE_SHORT:
+      return "SHORT";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+      return "UNSIGNED_SHORT";
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT:
+      return "UNSIGNED_INT";
+    case TINYGLTF_COMPONENT_TYPE_FLOAT:
+      return "FLOAT";
+    default:
+      return "component type " + std::to_string(type);
   }
 }
 
-std::string type_name(int components) {
-  return components == 1 ? "SCALAR" : "VEC" + std::to_string(components);
-}
+std::string type_name(int components) { return components == 1 ? "SCALAR" : "VEC" + std::to_string(components); }
 
 /// The checked byte range of one accessor.
 struct AccessorSpan {
@@ -741,18 +774,19 @@ class AccessorReader {
       throw file_error(file_, element, what + ": " + view_name + " extends past the end of " + buffer_name);
     span.stride = view.byteStride != 0 ? view.byteStride : element_size;
     if (span.stride < element_size)
-      throw file_error(file_, element, what + ": byteStride " + std::to_string(span.stride) + " of " + view_name +
-                                           " is smaller than one element (" + std::to_string(element_size) + " bytes)");
+      throw file_error(file_, element,
+                       what + ": byteStride " + std::to_string(span.stride) + " of " + view_name +
+                           " is smaller than one element (" + std::to_string(element_size) + " bytes)");
     // needed = byteOffset + stride * (count - 1) + element_size, computed without overflow.
     const std::size_t available = view.byteLength;
-    const bool fits = span.count == 0 ||
-                      (a.byteOffset <= available && span.count - 1 <= (available - a.byteOffset) / span.stride &&
-                       element_size <= available - a.byteOffset - (span.count - 1) * span.stride);
+    const bool fits =
+        span.count == 0 || (a.byteOffset <= available && span.count - 1 <= (available - a.byteOffset) / span.stride &&
+                            element_size <= available - a.byteOffset - (span.count - 1) * span.stride);
     if (!fits)
-      throw file_error(file_, element, what + " reads past the end of " + view_name + " of " + buffer_name + " (" +
-                                           std::to_string(span.count) + " elements of " + std::to_string(element_size) +
-                                           " bytes, stride " + std::to_string(span.stride) + ", from byte " +
-                                           std::to_string(a.byteOffset) + " of " + std::to_string(available) + ")");
+      throw file_error(file_, element,
+                       what + " reads past the end of " + view_name + " of " + buffer_name + " (" + std::to_string(span.count) +
+                           " elements of " + std::to_string(element_size) + " bytes, stride " + std::to_string(span.stride) +
+                           ", from byte " + std::to_string(a.byteOffset) + " of " + std::to_string(available) + ")");
     span.base = data.data() + view.byteOffset + a.byteOffset;
     return span;
   }
@@ -762,17 +796,18 @@ class AccessorReader {
                             std::initializer_list<int> components, bool allow_normalized) const {
     const AccessorSpan span = locate(index, element, semantic);
     const bool type_ok = std::find(components.begin(), components.end(), span.components) != components.end();
-    const bool component_ok = span.component_type == TINYGLTF_COMPONENT_TYPE_FLOAT ||
-                              (allow_normalized && span.normalized &&
-                               (span.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
-                                span.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT));
+    const bool component_ok =
+        span.component_type == TINYGLTF_COMPONENT_TYPE_FLOAT || (allow_normalized && span.normalized &&
+                                                                 (span.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE ||
+                                                                  span.component_type == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT));
     if (!type_ok || !component_ok) {
       std::string expected;
       for (const int c : components) expected += (expected.empty() ? "" : " or ") + type_name(c);
       expected += allow_normalized ? " of FLOAT or normalized UNSIGNED_BYTE/UNSIGNED_SHORT" : " of FLOAT";
-      throw file_error(file_, element, "accessor " + std::to_string(index) + " (" + semantic + ") must be " + expected + ", got " +
-                                           type_name(span.components) + " of " + (span.normalized ? "normalized " : "") +
-                                           component_type_name(span.component_type));
+      throw file_error(file_, element,
+                       "accessor " + std::to_string(index) + " (" + semantic + ") must be " + expected + ", got " +
+                           type_name(span.components) + " of " + (span.normalized ? "normalized " : "") +
+                           component_type_name(span.component_type));
     }
     const auto n = static_cast<std::size_t>(span.components);
     std::vector<float> out(span.count * n, 0.f);
@@ -784,9 +819,15 @@ class AccessorReader {
         const std::uint8_t* q = p + c * size;
         float v = 0.f;
         switch (span.component_type) {
-          case TINYGLTF_COMPONENT_TYPE_FLOAT: v = std::bit_cast<float>(load_u32(q)); break;
-          case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: v = static_cast<float>(*q) / 255.f; break;
-          default: v = static_cast<float>(load_u16(q)) / 65535.f; break;
+          case TINYGLTF_COMPONENT_TYPE_FLOAT:
+            v = std::bit_cast<float>(load_u32(q));
+            break;
+          case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+            v = static_cast<float>(*q) / 255.f;
+            break;
+          default:
+            v = static_cast<float>(load_u16(q)) / 65535.f;
+            break;
         }
         out[i * n + c] = v;
       }
@@ -798,18 +839,26 @@ class AccessorReader {
     const AccessorSpan span = locate(index, element, "indices");
     const std::string what = "accessor " + std::to_string(index) + " (indices)";
     if (span.components != 1 || span.normalized ||
-        (span.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && span.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
+        (span.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
+         span.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
          span.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT))
-      throw file_error(file_, element, what + " must be SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT, got " +
-                                           type_name(span.components) + " of " + component_type_name(span.component_type));
+      throw file_error(file_, element,
+                       what + " must be SCALAR of UNSIGNED_BYTE, UNSIGNED_SHORT or UNSIGNED_INT, got " +
+                           type_name(span.components) + " of " + component_type_name(span.component_type));
     std::vector<std::uint32_t> out(span.count, 0);
     if (span.base == nullptr) return out;
     for (std::size_t i = 0; i < span.count; ++i) {
       const std::uint8_t* p = span.base + i * span.stride;
       switch (span.component_type) {
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: out[i] = *p; break;
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: out[i] = load_u16(p); break;
-        default: out[i] = load_u32(p); break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+          out[i] = *p;
+          break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT:
+          out[i] = load_u16(p);
+          break;
+        default:
+          out[i] = load_u32(p);
+          break;
       }
     }
     return out;
@@ -873,9 +922,12 @@ std::optional<DecodedImage> to_rgba8(const tinygltf::Image& image, std::string& 
 
 Wrap to_wrap(int mode, const std::string& where, std::vector<std::string>& warnings) {
   switch (mode) {
-    case TINYGLTF_TEXTURE_WRAP_REPEAT: return Wrap::kRepeat;
-    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE: return Wrap::kClampToEdge;
-    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT: return Wrap::kMirroredRepeat;
+    case TINYGLTF_TEXTURE_WRAP_REPEAT:
+      return Wrap::kRepeat;
+    case TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE:
+      return Wrap::kClampToEdge;
+    case TINYGLTF_TEXTURE_WRAP_MIRRORED_REPEAT:
+      return Wrap::kMirroredRepeat;
     default:
       warnings.push_back(where + ": wrap mode " + std::to_string(mode) + " is not a glTF wrap mode; REPEAT is used");
       return Wrap::kRepeat;
@@ -897,8 +949,12 @@ class Converter {
   }
 
  private:
-  [[noreturn]] void fail(const std::string& element, const std::string& reason) const { throw file_error(file_, element, reason); }
-  void warn(const std::string& element, const std::string& reason) { scene_.warnings.push_back(file_ + ": " + element + ": " + reason); }
+  [[noreturn]] void fail(const std::string& element, const std::string& reason) const {
+    throw file_error(file_, element, reason);
+  }
+  void warn(const std::string& element, const std::string& reason) {
+    scene_.warnings.push_back(file_ + ": " + element + ": " + reason);
+  }
 
   // -- materials ------------------------------------------------------------------------------
 
@@ -919,7 +975,8 @@ class Converter {
       const tinygltf::TextureInfo& info = gm.pbrMetallicRoughness.baseColorTexture;
       if (info.index >= 0) {
         if (info.texCoord != 0 && info.texCoord != 1) {
-          warn(element, "baseColorTexture reads TEXCOORD_" + std::to_string(info.texCoord) + ", only 0 and 1 are supported; texture dropped");
+          warn(element, "baseColorTexture reads TEXCOORD_" + std::to_string(info.texCoord) +
+                            ", only 0 and 1 are supported; texture dropped");
         } else {
           m.base_color_texture = texture(info.index, element);
           m.texcoord = info.texCoord;
@@ -932,7 +989,8 @@ class Converter {
   /// Index into Scene::textures for glTF texture `index`, or -1 when its image is dropped.
   int texture(int index, const std::string& material) {
     if (const auto it = texture_index_.find(index); it != texture_index_.end()) return it->second;
-    if (index < 0 || static_cast<std::size_t>(index) >= model_.textures.size()) fail(material, "texture " + std::to_string(index) + " does not exist");
+    if (index < 0 || static_cast<std::size_t>(index) >= model_.textures.size())
+      fail(material, "texture " + std::to_string(index) + " does not exist");
     const tinygltf::Texture& gt = model_.textures[static_cast<std::size_t>(index)];
     const std::string element = "texture " + std::to_string(index);
     int result = -1;
@@ -946,7 +1004,8 @@ class Converter {
       t.height = image->height;
       t.rgba = image->rgba;
       if (gt.sampler >= 0) {
-        if (static_cast<std::size_t>(gt.sampler) >= model_.samplers.size()) fail(element, "sampler " + std::to_string(gt.sampler) + " does not exist");
+        if (static_cast<std::size_t>(gt.sampler) >= model_.samplers.size())
+          fail(element, "sampler " + std::to_string(gt.sampler) + " does not exist");
         const tinygltf::Sampler& s = model_.samplers[static_cast<std::size_t>(gt.sampler)];
         const std::string where = file_ + ": sampler " + std::to_string(gt.sampler);
         t.wrap_s = to_wrap(s.wrapS, where, scene_.warnings);
@@ -973,7 +1032,9 @@ class Converter {
     const std::string uri = info.contains("uri") ? info["uri"].get<std::string>() : std::string();
     const std::string label = info.contains("name") ? info["name"].get<std::string>() : std::string();
     const std::string element = describe("image", i, label.empty() && uri.rfind("data:", 0) != 0 ? uri : label);
-    name = !uri.empty() && uri.rfind("data:", 0) != 0 ? percent_decode(uri) : !label.empty() ? label : "image[" + std::to_string(i) + "]";
+    name = !uri.empty() && uri.rfind("data:", 0) != 0 ? percent_decode(uri)
+           : !label.empty()                           ? label
+                                                      : "image[" + std::to_string(i) + "]";
     if (const auto it = images_done_.find(index); it != images_done_.end()) return it->second ? &*it->second : nullptr;
     std::string reason;
     std::optional<DecodedImage> decoded = load_image(i, info, uri, reason);
@@ -1005,7 +1066,8 @@ class Converter {
     } else if (uri.rfind("data:", 0) == 0) {
       static const std::string kBase64 = ";base64";
       const std::size_t comma = uri.find(',');
-      if (comma == std::string::npos || comma < 5 + kBase64.size() || uri.compare(comma - kBase64.size(), kBase64.size(), kBase64) != 0)
+      if (comma == std::string::npos || comma < 5 + kBase64.size() ||
+          uri.compare(comma - kBase64.size(), kBase64.size(), kBase64) != 0)
         return failed("data URI is not base64-encoded");
       std::size_t decoded = 0;
       if (!base64_decode(uri, comma + 1, &owned, &decoded)) return failed("data URI is not valid base64");
@@ -1055,7 +1117,9 @@ class Converter {
     const tinygltf::Node& n = model_.nodes[index];
     const std::string element = describe("node", index, n.name);
     Mat4d T_parent_node = Mat4d::Identity();
-    auto all_finite = [](const std::vector<double>& v) { return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); }); };
+    auto all_finite = [](const std::vector<double>& v) {
+      return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+    };
     if (!n.matrix.empty()) {
       if (n.matrix.size() != 16 || !all_finite(n.matrix)) fail(element, "'matrix' must be 16 finite numbers");
       for (int c = 0; c < 4; ++c)
@@ -1100,7 +1164,8 @@ class Converter {
     while (!stack.empty()) {
       const Frame frame = stack.back();
       stack.pop_back();
-      if (frame.node < 0 || static_cast<std::size_t>(frame.node) >= n) fail("document", "node " + std::to_string(frame.node) + " does not exist");
+      if (frame.node < 0 || static_cast<std::size_t>(frame.node) >= n)
+        fail("document", "node " + std::to_string(frame.node) + " does not exist");
       const auto index = static_cast<std::size_t>(frame.node);
       if (frame.leaving) {
         on_path[index] = false;
@@ -1127,7 +1192,8 @@ class Converter {
   void add_instance(std::size_t node_index, const Mat4d& T_world_node) {
     const tinygltf::Node& node = model_.nodes[node_index];
     const std::string node_element = describe("node", node_index, node.name);
-    if (static_cast<std::size_t>(node.mesh) >= model_.meshes.size()) fail(node_element, "mesh " + std::to_string(node.mesh) + " does not exist");
+    if (static_cast<std::size_t>(node.mesh) >= model_.meshes.size())
+      fail(node_element, "mesh " + std::to_string(node.mesh) + " does not exist");
     if (scene_.instance_names.size() >= std::numeric_limits<std::uint16_t>::max())
       fail(node_element, "more than 65535 mesh nodes: instance ids are 16-bit");
     scene_.instance_names.push_back(node.name.empty() ? "node[" + std::to_string(node_index) + "]" : node.name);
@@ -1164,7 +1230,8 @@ class Converter {
     const std::string element = describe("mesh", mesh_index, gmesh.name) + " primitive " + std::to_string(prim_index);
     static const std::array<const char*, 4> kSkipped = {"POINTS", "LINES", "LINE_LOOP", "LINE_STRIP"};
     if (prim.mode >= 0 && prim.mode <= 3) {
-      warn(element, std::string("mode ") + kSkipped[static_cast<std::size_t>(prim.mode)] + " is not a surface; primitive skipped");
+      warn(element,
+           std::string("mode ") + kSkipped[static_cast<std::size_t>(prim.mode)] + " is not a surface; primitive skipped");
       return;
     }
     if (prim.mode < 0 || prim.mode > 6) fail(element, "mode " + std::to_string(prim.mode) + " is not a glTF primitive mode");
@@ -1181,7 +1248,8 @@ class Converter {
     if (vertex_count > std::numeric_limits<std::uint32_t>::max()) fail(element, "has more than 2^32 vertices");
     for (std::size_t i = 0; i < positions.size(); ++i)
       if (!std::isfinite(positions[i]))
-        fail(element, "accessor " + std::to_string(position_accessor) + " (POSITION) element " + std::to_string(i / 3) + " is not finite");
+        fail(element,
+             "accessor " + std::to_string(position_accessor) + " (POSITION) element " + std::to_string(i / 3) + " is not finite");
 
     std::vector<std::uint32_t> sequence;
     if (prim.indices >= 0) {
@@ -1195,8 +1263,8 @@ class Converter {
       for (std::size_t i = 0; i < vertex_count; ++i) sequence[i] = static_cast<std::uint32_t>(i);
     }
     if (prim.mode == TINYGLTF_MODE_TRIANGLES && sequence.size() % 3 != 0)
-      fail(element, "TRIANGLES primitive has " + std::to_string(sequence.size()) + (prim.indices >= 0 ? " indices" : " vertices") +
-                        ", which is not a multiple of 3");
+      fail(element, "TRIANGLES primitive has " + std::to_string(sequence.size()) +
+                        (prim.indices >= 0 ? " indices" : " vertices") + ", which is not a multiple of 3");
 
     Mesh mesh;
     const std::string node_label = node.name.empty() ? "node[" + std::to_string(node_index) + "]" : node.name;
@@ -1218,7 +1286,8 @@ class Converter {
     for (std::size_t i = 0; i < vertex_count; ++i) {
       const Vec3d p = A * Vec3d(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]) + t;
       mesh.positions[i] = p.cast<float>();
-      if (!mesh.positions[i].allFinite()) fail(element, "vertex " + std::to_string(i) + " is not finite after the node transform");
+      if (!mesh.positions[i].allFinite())
+        fail(element, "vertex " + std::to_string(i) + " is not finite after the node transform");
     }
     if (const int a = attribute("NORMAL"); a >= 0) mesh.normals = normals(a, element, vertex_count, A, det);
     if (const int a = attribute("TEXCOORD_0"); a >= 0) mesh.uv0 = texcoords(a, element, "TEXCOORD_0", vertex_count);
@@ -1226,7 +1295,8 @@ class Converter {
     if (const int a = attribute("COLOR_0"); a >= 0) mesh.colors = colors(a, element, vertex_count);
 
     if (prim.material >= 0) {
-      if (static_cast<std::size_t>(prim.material) >= scene_.materials.size()) fail(element, "material " + std::to_string(prim.material) + " does not exist");
+      if (static_cast<std::size_t>(prim.material) >= scene_.materials.size())
+        fail(element, "material " + std::to_string(prim.material) + " does not exist");
       mesh.material = prim.material;
       const Material& m = scene_.materials[static_cast<std::size_t>(prim.material)];
       if (m.base_color_texture >= 0 && (m.texcoord == 0 ? mesh.uv0.empty() : mesh.uv1.empty()))
@@ -1235,13 +1305,15 @@ class Converter {
     scene_.meshes.push_back(std::move(mesh));
   }
 
-  void check_count(std::size_t count, std::size_t vertex_count, int accessor, const std::string& element, const char* semantic) const {
+  void check_count(std::size_t count, std::size_t vertex_count, int accessor, const std::string& element,
+                   const char* semantic) const {
     if (count != vertex_count)
-      fail(element, "accessor " + std::to_string(accessor) + " (" + semantic + ") has " + std::to_string(count) + " elements, POSITION has " +
-                        std::to_string(vertex_count));
+      fail(element, "accessor " + std::to_string(accessor) + " (" + semantic + ") has " + std::to_string(count) +
+                        " elements, POSITION has " + std::to_string(vertex_count));
   }
 
-  std::vector<Vec3f> normals(int accessor, const std::string& element, std::size_t vertex_count, const Eigen::Matrix3d& A, double det) {
+  std::vector<Vec3f> normals(int accessor, const std::string& element, std::size_t vertex_count, const Eigen::Matrix3d& A,
+                             double det) {
     const std::vector<float> raw = reader_.floats(accessor, element, "NORMAL", {3}, false);
     check_count(raw.size() / 3, vertex_count, accessor, element, "NORMAL");
     // Normals transform by the inverse-transpose; the cofactor matrix is det(A) A^-T, which
@@ -1257,7 +1329,8 @@ class Converter {
       const Vec3d n = N * Vec3d(raw[3 * i], raw[3 * i + 1], raw[3 * i + 2]);
       const double length = n.norm();
       if (!std::isfinite(length) || length < 1e-12) {
-        warn(element, "NORMAL " + std::to_string(i) + " is zero or not finite after the node transform; the primitive's normals are dropped");
+        warn(element, "NORMAL " + std::to_string(i) +
+                          " is zero or not finite after the node transform; the primitive's normals are dropped");
         return {};
       }
       out[i] = (n / length).cast<float>();
@@ -1265,13 +1338,16 @@ class Converter {
     return out;
   }
 
-  std::vector<Eigen::Vector2f> texcoords(int accessor, const std::string& element, const char* semantic, std::size_t vertex_count) const {
+  std::vector<Eigen::Vector2f> texcoords(int accessor, const std::string& element, const char* semantic,
+                                         std::size_t vertex_count) const {
     const std::vector<float> raw = reader_.floats(accessor, element, semantic, {2}, true);
     check_count(raw.size() / 2, vertex_count, accessor, element, semantic);
     std::vector<Eigen::Vector2f> out(vertex_count);
     for (std::size_t i = 0; i < vertex_count; ++i) {
       out[i] = Eigen::Vector2f(raw[2 * i], raw[2 * i + 1]);  // glTF's v already points down the image
-      if (!out[i].allFinite()) fail(element, "accessor " + std::to_string(accessor) + " (" + semantic + ") element " + std::to_string(i) + " is not finite");
+      if (!out[i].allFinite())
+        fail(element,
+             "accessor " + std::to_string(accessor) + " (" + semantic + ") element " + std::to_string(i) + " is not finite");
     }
     return out;
   }
@@ -1284,7 +1360,8 @@ class Converter {
     std::vector<Vec4f> out(vertex_count);
     for (std::size_t i = 0; i < vertex_count; ++i) {
       out[i] = Vec4f(raw[n * i], raw[n * i + 1], raw[n * i + 2], n == 4 ? raw[n * i + 3] : 1.f);
-      if (!out[i].allFinite()) fail(element, "accessor " + std::to_string(accessor) + " (COLOR_0) element " + std::to_string(i) + " is not finite");
+      if (!out[i].allFinite())
+        fail(element, "accessor " + std::to_string(accessor) + " (COLOR_0) element " + std::to_string(i) + " is not finite");
     }
     return out;
   }
@@ -1309,7 +1386,8 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (ext == ".glb" && !binary) throw file_error(file, "GLB header", "not a binary glTF file (bad magic)");
-  Document doc = binary ? parse_glb(*bytes, file) : Document{parse_json(bytes->data(), bytes->data() + bytes->size(), file), {}, false};
+  Document doc =
+      binary ? parse_glb(*bytes, file) : Document{parse_json(bytes->data(), bytes->data() + bytes->size(), file), {}, false};
   bytes.reset();
 
   Scene scene;
@@ -1322,7 +1400,8 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
     images = std::move(*it);
     doc.json.erase("images");
   }
-  for (const auto& [index, buffer_path] : buffer_paths) doc.json["buffers"][index]["uri"] = escape_for_tinygltf(buffer_path.string());
+  for (const auto& [index, buffer_path] : buffer_paths)
+    doc.json["buffers"][index]["uri"] = escape_for_tinygltf(buffer_path.string());
   const tinygltf::Model model = run_tinygltf(doc.json, doc, file, scene.warnings);
   doc = Document{};
 
