@@ -567,6 +567,7 @@ Scene import(const fs::path& path, const LoadOptions& options) {
     throw file_error(file, "", "assimp imported an incomplete scene (no meshes)");
   Scene scene;
   Converter(*ai, file, path.parent_path(), options, scene).run();
+  scene.source = path;
   return scene;
 }
 

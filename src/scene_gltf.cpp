@@ -1406,6 +1406,7 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
   doc = Document{};
 
   Converter(model, images, file, dir, options, scene).run();
+  scene.source = path;
   return scene;
 }
 
