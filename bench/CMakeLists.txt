@@ -3,3 +3,8 @@ add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE synthreg_generator synthreg_core benchmark::benchmark)
 target_compile_definitions(bench_render PRIVATE SYNTHREG_BUILD_SCENE_DIR="${PROJECT_BINARY_DIR}/scenes")
 synthreg_warnings(bench_render)
+
+add_executable(bench_sensors bench_sensors.cpp)
+target_link_libraries(bench_sensors PRIVATE synthreg_generator synthreg_noise synthreg_core benchmark::benchmark)
+target_compile_definitions(bench_sensors PRIVATE SYNTHREG_BUILD_SCENE_DIR="${PROJECT_BINARY_DIR}/scenes")
+synthreg_warnings(bench_sensors)

@@ -3,7 +3,6 @@
 // determinism, thread independence, colour registration, parameter errors, and its cost.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -308,55 +307,6 @@ TEST(SensorKinectV1, ParametersAndErrors) {
   EXPECT_THROW(KinectV1Sensor(SensorParams{{"color_from_ir", "2"}}), Error);
 }
 
-// Not an assertion: the cost of render + measure relative to the ideal sensor on the bundled
-// room, 8 ring views at 640x480 (target <= 2.5x).
-TEST(SensorKinectV1, CostRelativeToIdeal) {
-  const std::filesystem::path room = std::filesystem::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
-  if (!std::filesystem::exists(room)) GTEST_SKIP() << "no " << room;
-  const Scene scene = load_scene(room);
-  const RayCaster caster(scene);
-  const Rig rig = make_rig(RigSpec{}, caster, kK, 1);
-  const IdealSensor ideal;
-  const KinectV1Sensor kinect;
-  // Wall time on a shared machine is noisy: report process CPU time too, and the measure()
-  // step alone (the render of the exact frame is common to every sensor).
-  struct Cost {
-    double wall = 0, cpu = 0, measure_wall = 0;
-  };
-  const auto run = [&](const SensorModel& sensor) {
-    Frame frame;
-    std::size_t valid = 0;
-    Cost cost;
-    constexpr int kReps = 3;
-    const auto start = std::chrono::steady_clock::now();
-    const std::clock_t cpu_start = std::clock();
-    for (int rep = 0; rep < kReps; ++rep) {
-      for (std::size_t view = 0; view < rig.T_world_camera.size(); ++view) {
-        caster.render(kK, rig.T_world_camera[view], {}, frame);
-        const SensorContext context{caster, kK, rig.T_world_camera[view], 1, static_cast<std::uint32_t>(view)};
-        const auto t0 = std::chrono::steady_clock::now();
-        valid += count_valid(sensor.measure(frame, context));
-        cost.measure_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
-      }
-    }
-    EXPECT_GT(valid, 0u);
-    cost.cpu = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC / kReps;
-    cost.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / kReps;
-    return cost;
-  };
-  run(ideal);  // warm-up
-  const Cost c_ideal = run(ideal);
-  const Cost c_kinect = run(kinect);
-  const KinectV1Sensor from_ir(SensorParams{{"color_from_ir", "1"}});
-  const Cost c_from_ir = run(from_ir);
-  std::printf("[kinect_v1] room, %zu views 640x480, render + measure: ideal %.0f ms wall / %.0f ms cpu; "
-              "kinect_v1 %.0f ms wall (%.2fx) / %.0f ms cpu (%.2fx); color_from_ir=1 %.0f ms wall (%.2fx) / "
-              "%.0f ms cpu (%.2fx); measure() alone: ideal %.0f ms, kinect_v1 %.0f ms, color_from_ir=1 %.0f ms\n",
-              rig.T_world_camera.size(), 1e3 * c_ideal.wall, 1e3 * c_ideal.cpu, 1e3 * c_kinect.wall,
-              c_kinect.wall / c_ideal.wall, 1e3 * c_kinect.cpu, c_kinect.cpu / c_ideal.cpu, 1e3 * c_from_ir.wall,
-              c_from_ir.wall / c_ideal.wall, 1e3 * c_from_ir.cpu, c_from_ir.cpu / c_ideal.cpu,
-              1e3 * c_ideal.measure_wall, 1e3 * c_kinect.measure_wall, 1e3 * c_from_ir.measure_wall);
-}
 
 }  // namespace
 }  // namespace synthreg

@@ -3,7 +3,6 @@
 // edges, phase wrapping, range and amplitude limits, determinism.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -338,32 +337,6 @@ TEST(SensorTof, ParametersAndBadValues) {
   for (const auto& params : bad) EXPECT_THROW(TofSensor{params}, Error) << params.begin()->first;
 }
 
-TEST(SensorTof, CostVersusIdealOnTheRoom) {
-  const std::filesystem::path path = std::filesystem::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "no " << path;
-  const Scene scene = load_scene(path);
-  const RayCaster caster(scene);
-  const PinholeIntrinsics k;  // 640×480
-  const Rig rig = make_rig(RigSpec{}, caster, k, 1);
-  const IdealSensor ideal;
-  const TofSensor tof;
-  Frame frame;
-  std::size_t valid = 0;
-  auto run = [&](const SensorModel& model) {
-    const auto start = std::chrono::steady_clock::now();
-    for (std::size_t view = 0; view < rig.T_world_camera.size(); ++view) {
-      caster.render(k, rig.T_world_camera[view], RenderOptions{}, frame);
-      const Measurement m = model.measure(frame, SensorContext{caster, k, rig.T_world_camera[view], 3, static_cast<std::uint32_t>(view)});
-      valid += valid_count(m);
-    }
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  };
-  run(ideal);  // warm up
-  const double t_ideal = run(ideal), t_tof = run(tof);
-  std::printf("tof cost on the room, %zu views 640x480: ideal %.1f ms, tof %.1f ms, ratio %.2f (target <= 6)\n",
-              rig.T_world_camera.size(), 1e3 * t_ideal, 1e3 * t_tof, t_tof / t_ideal);
-  EXPECT_GT(valid, 0u);
-}
 
 }  // namespace
 }  // namespace synthreg
