@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Whole-process synthgen timing: 8 views at 640x480 of the bundled room, every file written.
-# Prints synthgen's own split (load, BVH, render, encode+write) and the wall time of 5 runs.
+# Prints synthgen's own split (load, BVH, render, encode+write+overlap) and the wall time of 5 runs.
 # Usage: bench/synthgen_whole_process.sh [build-dir]
 set -euo pipefail
 build="${1:-$(cd "$(dirname "$0")/.." && pwd)/build}"

@@ -64,7 +64,9 @@ struct GenerateSummary {
   std::size_t problems = 0;
   double mean_valid_fraction = 0.0;
   double min_depth = 0.0, max_depth = 0.0;
-  double seconds_load = 0.0, seconds_bvh = 0.0, seconds_render = 0.0, seconds_write = 0.0, seconds_total = 0.0;
+  double seconds_load = 0.0, seconds_bvh = 0.0, seconds_render = 0.0;  // render includes the sensor model
+  double seconds_write = 0.0;  // encoding and writing files, the overlap of every pair, problems, manifest
+  double seconds_total = 0.0;
   std::vector<std::string> warnings;
 };
 
