@@ -25,33 +25,14 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
-using Bytes = std::vector<std::uint8_t>;
+using test::base64;
+using test::Bytes;
+using test::read_bytes;
+using test::write_text;
 using test::TempDir;
 
 const fs::path kData = fs::path(SYNTHREG_TEST_DATA_DIR) / "scenes";
 const fs::path kModels = "/usr/share/assimp/models";
-
-void write_text(const fs::path& path, const std::string& text) { std::ofstream(path, std::ios::binary) << text; }
-
-Bytes read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return Bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-std::string base64(const Bytes& data) {
-  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (std::size_t i = 0; i < data.size(); i += 3) {
-    std::uint32_t v = static_cast<std::uint32_t>(data[i]) << 16;
-    if (i + 1 < data.size()) v |= static_cast<std::uint32_t>(data[i + 1]) << 8;
-    if (i + 2 < data.size()) v |= data[i + 2];
-    out += kAlphabet[(v >> 18) & 63];
-    out += kAlphabet[(v >> 12) & 63];
-    out += i + 1 < data.size() ? kAlphabet[(v >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? kAlphabet[v & 63] : '=';
-  }
-  return out;
-}
 
 template <class T>
 void append(Bytes& out, const std::vector<T>& values) {

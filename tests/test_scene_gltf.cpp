@@ -22,7 +22,10 @@ namespace {
 
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
-using Bytes = std::vector<std::uint8_t>;
+using test::base64;
+using test::Bytes;
+using test::read_bytes;
+using test::write_text;
 using test::TempDir;
 
 static_assert(std::endian::native == std::endian::little, "the builder writes host-order floats as glTF little-endian data");
@@ -31,21 +34,6 @@ constexpr int kByte = 5121, kShort = 5123, kInt = 5125, kFloat = 5126;
 
 // ---------------------------------------------------------------------------------------------
 // Encoders the tests need: base64 for data URIs, and an uncompressed PNG for every layout
-
-std::string base64(const Bytes& data) {
-  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  for (std::size_t i = 0; i < data.size(); i += 3) {
-    std::uint32_t v = static_cast<std::uint32_t>(data[i]) << 16;
-    if (i + 1 < data.size()) v |= static_cast<std::uint32_t>(data[i + 1]) << 8;
-    if (i + 2 < data.size()) v |= data[i + 2];
-    out += kAlphabet[(v >> 18) & 63];
-    out += kAlphabet[(v >> 12) & 63];
-    out += i + 1 < data.size() ? kAlphabet[(v >> 6) & 63] : '=';
-    out += i + 2 < data.size() ? kAlphabet[v & 63] : '=';
-  }
-  return out;
-}
 
 std::uint32_t crc32(const std::uint8_t* data, std::size_t size) {
   std::uint32_t crc = 0xFFFFFFFFu;
@@ -111,13 +99,6 @@ Bytes encode_png(int width, int height, int channels, int bits, const std::vecto
 void write_bytes(const fs::path& path, const Bytes& bytes) {
   std::ofstream out(path, std::ios::binary);
   out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-}
-
-void write_text(const fs::path& path, const std::string& text) { std::ofstream(path) << text; }
-
-Bytes read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return Bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 // ---------------------------------------------------------------------------------------------

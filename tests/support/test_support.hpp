@@ -1,7 +1,9 @@
 #pragma once
 // Helpers shared by the tests: temporary folders and small procedural scenes.
+#include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "synthreg/scene.hpp"
 
@@ -20,6 +22,13 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+using Bytes = std::vector<std::uint8_t>;
+/// Standard base64 (RFC 4648) with padding, for data URIs.
+[[nodiscard]] std::string base64(const Bytes& data);
+[[nodiscard]] Bytes read_bytes(const std::filesystem::path& path);
+/// Writes `text` byte for byte (binary mode).
+void write_text(const std::filesystem::path& path, const std::string& text);
 
 /// Axis-aligned quad z = `z` spanning [-half, half]^2 in x and y, facing -z, instance 1.
 [[nodiscard]] Scene make_plane_scene(double z, double half);
