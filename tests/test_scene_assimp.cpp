@@ -26,6 +26,8 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using test::base64;
+using test::expect_load_error;
+using test::has_warning;
 using test::Bytes;
 using test::read_bytes;
 using test::write_text;
@@ -122,23 +124,6 @@ void expect_same_triangles(const Scene& a, const Scene& b, float tol = 1e-4f) {
   }
 }
 
-void expect_error(const fs::path& path, const std::string& fragment, const LoadOptions& options = {}) {
-  SCOPED_TRACE(path.string());
-  try {
-    (void)load_scene(path, options);
-    ADD_FAILURE() << "loaded without an error";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_NE(message.find(path.string()), std::string::npos) << message;
-    EXPECT_NE(message.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << message;
-  }
-}
-
-bool has_warning(const Scene& scene, const std::string& fragment) {
-  return std::any_of(scene.warnings.begin(), scene.warnings.end(),
-                     [&](const std::string& w) { return w.find(fragment) != std::string::npos; });
-}
-
 std::array<std::uint8_t, 4> texel(const Texture& t, const Eigen::Vector2f& uv) {
   const int x = std::clamp(static_cast<int>(uv.x() * static_cast<float>(t.width)), 0, t.width - 1);
   const int y = std::clamp(static_cast<int>(uv.y() * static_cast<float>(t.height)), 0, t.height - 1);
@@ -233,7 +218,7 @@ TEST(SceneAssimp, MissingTextureIsAnErrorUnlessAllowed) {
   TempDir dir("assimp_missing_texture");
   write_text(dir / "m.mtl", "newmtl m\nKd 0.5 0.5 0.5\nmap_Kd missing.png\n");
   write_text(dir / "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n");
-  expect_error(dir / "m.obj", "texture 'missing.png': file '" + (dir / "missing.png").string() + "' not found");
+  expect_load_error(dir / "m.obj", "texture 'missing.png': file '" + (dir / "missing.png").string() + "' not found");
   LoadOptions allow;
   allow.allow_missing_textures = true;
   const Scene scene = load_scene(dir / "m.obj", allow);
@@ -337,23 +322,23 @@ TEST(SceneAssimp, NonFiniteVertexIsAnError) {
   ply += '\x03';
   ply.append(reinterpret_cast<const char*>(face.data()), face.size() * sizeof(std::int32_t));
   write_text(dir / "nan.ply", ply);
-  expect_error(dir / "nan.ply", "non-finite position");
+  expect_load_error(dir / "nan.ply", "non-finite position");
 }
 
 TEST(SceneAssimp, BrokenFilesAreErrorsNamingTheFile) {
   TempDir dir("assimp_broken");
   write_text(dir / "points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\np 1 2 3\n");
-  expect_error(dir / "points.obj", "no triangles");
+  expect_load_error(dir / "points.obj", "no triangles");
   write_text(dir / "lines.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nl 1 2 3\n");
-  expect_error(dir / "lines.obj", "no triangles");
+  expect_load_error(dir / "lines.obj", "no triangles");
   std::string garbage;
   for (int i = 0; i < 300; ++i) garbage += static_cast<char>((i * 7919 + 13) & 0xFF);
   write_text(dir / "garbage.ply", garbage);
-  expect_error(dir / "garbage.ply", "assimp");
+  expect_load_error(dir / "garbage.ply", "assimp");
   write_text(dir / "garbage.fbx", garbage);
-  expect_error(dir / "garbage.fbx", "assimp");
+  expect_load_error(dir / "garbage.fbx", "assimp");
   write_text(dir / "index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
-  expect_error(dir / "index.obj", "out of range");
+  expect_load_error(dir / "index.obj", "out of range");
 }
 
 TEST(SceneAssimp, TruncatedPlyIsAnErrorNotAHangOrAnAbort) {
@@ -363,12 +348,12 @@ TEST(SceneAssimp, TruncatedPlyIsAnErrorNotAHangOrAnAbort) {
       "element face 6\nproperty list uint8 int32 vertex_index\n";
   // assimp 5.2 never returns from a header without end_header.
   write_text(dir / "no_end.ply", header);
-  expect_error(dir / "no_end.ply", "no 'end_header' line");
+  expect_load_error(dir / "no_end.ply", "no 'end_header' line");
   write_text(dir / "orphan_property.ply", "ply\nformat ascii 1.0\nproperty float x\nend_header\n");
-  expect_error(dir / "orphan_property.ply", "PLY header line 3");
+  expect_load_error(dir / "orphan_property.ply", "PLY header line 3");
   // Truncated data trips one of assimp's internal assertions, whose default handler aborts.
   write_text(dir / "short_data.ply", header + "end_header\n0 0 0\n0 0 1\n0");
-  expect_error(dir / "short_data.ply", "assimp");
+  expect_load_error(dir / "short_data.ply", "assimp");
 }
 
 }  // namespace

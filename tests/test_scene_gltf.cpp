@@ -23,6 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 using test::base64;
+using test::expect_load_error;
+using test::has_warning;
 using test::Bytes;
 using test::read_bytes;
 using test::write_text;
@@ -248,24 +250,6 @@ Vec3f geometric_normal(const Mesh& m, std::size_t tri) {
 }
 
 /// Loads `path` expecting a synthreg::Error whose message names the file and says `fragment`.
-void expect_error(const fs::path& path, const std::string& fragment, const LoadOptions& options = {}) {
-  SCOPED_TRACE(path.string());
-  try {
-    (void)load_scene(path, options);
-    ADD_FAILURE() << "loaded without an error";
-  } catch (const Error& e) {
-    const std::string message = e.what();
-    EXPECT_NE(message.find(path.string()), std::string::npos) << message;
-    EXPECT_NE(message.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << message;
-  }
-}
-
-bool has_warning(const Scene& scene, const std::string& fragment) {
-  for (const std::string& w : scene.warnings)
-    if (w.find(fragment) != std::string::npos) return true;
-  return false;
-}
-
 // ---------------------------------------------------------------------------------------------
 // Geometry and transforms
 
@@ -513,7 +497,7 @@ TEST(SceneGltf, PointsAndLinesAreSkippedWithAWarning) {
   GltfBuilder lines;
   lines.mesh(Json::array({primitive(lines, kTriangle, {{"mode", 1}})}));
   lines.scene({lines.node({{"mesh", 0}})});
-  expect_error(lines.write_gltf(dir.path(), "lines"), "no triangles");
+  expect_load_error(lines.write_gltf(dir.path(), "lines"), "no triangles");
 }
 
 TEST(SceneGltf, ZeroNormalsAreDroppedWithAWarning) {
@@ -625,8 +609,8 @@ TEST(SceneGltf, MissingOrBrokenImagesFailUnlessAllowed) {
            {{"pbrMetallicRoughness", {{"baseColorFactor", {0.1, 0.2, 0.3, 1.0}}, {"baseColorTexture", {{"index", 0}}}}}});
     b.doc["meshes"][0]["primitives"][0]["material"] = 0;
     const fs::path path = b.write_gltf(dir.path(), c.stem);
-    expect_error(path, c.reason);
-    expect_error(path, "image 0");
+    expect_load_error(path, c.reason);
+    expect_load_error(path, "image 0");
 
     LoadOptions allow;
     allow.allow_missing_textures = true;
@@ -648,7 +632,7 @@ TEST(SceneGltf, OutOfRangeIndexIsAnError) {
   const int indices = b.indices({0, 1, 5}, kShort);
   b.mesh(Json::array({primitive(b, kTriangle, {{"indices", indices}})}), "Box");
   b.scene({b.node({{"mesh", 0}})});
-  expect_error(b.write_gltf(dir.path(), "bad_index"),
+  expect_load_error(b.write_gltf(dir.path(), "bad_index"),
                "mesh 0 'Box' primitive 0: accessor 0 (indices) element 2 = 5 is out of range (3 vertices)");
 }
 
@@ -657,28 +641,28 @@ TEST(SceneGltf, AccessorsAndBufferViewsAreBoundsChecked) {
   {
     GltfBuilder b = one_triangle();
     b.doc["accessors"][0]["count"] = 4;  // 48 bytes from a 36-byte bufferView
-    expect_error(b.write_gltf(dir.path(), "accessor_past_end"),
+    expect_load_error(b.write_gltf(dir.path(), "accessor_past_end"),
                  "accessor 0 (POSITION) reads past the end of bufferView 0 of buffer 0");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["accessors"][0]["byteOffset"] = 4;
-    expect_error(b.write_gltf(dir.path(), "offset_past_end"), "reads past the end of bufferView 0");
+    expect_load_error(b.write_gltf(dir.path(), "offset_past_end"), "reads past the end of bufferView 0");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["bufferViews"][0]["byteLength"] = 40;  // the buffer has 36 bytes
-    expect_error(b.write_gltf(dir.path(), "view_past_buffer"), "bufferView 0: bytes [0, 40) extend past the end of buffer 0");
+    expect_load_error(b.write_gltf(dir.path(), "view_past_buffer"), "bufferView 0: bytes [0, 40) extend past the end of buffer 0");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["bufferViews"][0]["byteStride"] = 8;  // VEC3 FLOAT needs 12
-    expect_error(b.write_gltf(dir.path(), "small_stride"), "smaller than one element");
+    expect_load_error(b.write_gltf(dir.path(), "small_stride"), "smaller than one element");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 7;
-    expect_error(b.write_gltf(dir.path(), "missing_accessor"), "refers to a missing entry of 'accessors'");
+    expect_load_error(b.write_gltf(dir.path(), "missing_accessor"), "refers to a missing entry of 'accessors'");
   }
 }
 
@@ -686,14 +670,14 @@ TEST(SceneGltf, MissingBinIsAnError) {
   TempDir dir("gltf_missing_bin");
   const fs::path path = one_triangle().write_gltf(dir.path(), "nobin");
   fs::remove(dir / "nobin.bin");
-  expect_error(path, "buffer 0: file '" + (dir / "nobin.bin").string() + "' not found");
+  expect_load_error(path, "buffer 0: file '" + (dir / "nobin.bin").string() + "' not found");
 
   GltfBuilder b = one_triangle();
   const fs::path broken = b.write_gltf(dir.path(), "broken_uri", GltfBuilder::Buffers::kDataUri);
   Json doc = Json::parse(std::ifstream(broken));
   doc["buffers"][0]["uri"] = "data:application/octet-stream;base64,AAAA!AAA";
   write_text(broken, doc.dump());
-  expect_error(broken, "buffer 0: data URI is not valid base64");
+  expect_load_error(broken, "buffer 0: data URI is not valid base64");
 }
 
 TEST(SceneGltf, NonFinitePositionIsAnError) {
@@ -701,14 +685,14 @@ TEST(SceneGltf, NonFinitePositionIsAnError) {
   GltfBuilder b;
   b.mesh(Json::array({primitive(b, {0, 0, 0, 1, 0, 0, 0, std::numeric_limits<float>::infinity(), 0})}));
   b.scene({b.node({{"mesh", 0}})});
-  expect_error(b.write_glb(dir.path(), "inf"), "accessor 0 (POSITION) element 2 is not finite");
+  expect_load_error(b.write_glb(dir.path(), "inf"), "accessor 0 (POSITION) element 2 is not finite");
 }
 
 TEST(SceneGltf, ZeroTrianglesIsAnError) {
   TempDir dir("gltf_empty");
   GltfBuilder b = one_triangle();
   b.doc["nodes"][0].erase("mesh");
-  expect_error(b.write_gltf(dir.path(), "no_mesh_nodes"), "no triangles");
+  expect_load_error(b.write_gltf(dir.path(), "no_mesh_nodes"), "no triangles");
 }
 
 TEST(SceneGltf, TruncatedGlbIsAnError) {
@@ -718,7 +702,7 @@ TEST(SceneGltf, TruncatedGlbIsAnError) {
   for (const std::size_t keep : {bytes.size() - 4, bytes.size() / 2, std::size_t{10}}) {
     const fs::path cut = dir / ("cut" + std::to_string(keep) + ".glb");
     write_bytes(cut, Bytes(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(keep)));
-    expect_error(cut, "truncated");
+    expect_load_error(cut, "truncated");
   }
   // A chunk length that lies about the size, with a consistent total: tinygltf alone would read past it.
   const auto json_length = static_cast<std::size_t>(bytes[12] | (bytes[13] << 8));
@@ -726,7 +710,7 @@ TEST(SceneGltf, TruncatedGlbIsAnError) {
   bytes[bin_header] = static_cast<std::uint8_t>(bytes[bin_header] + 8);
   const fs::path lying = dir / "lying_chunk.glb";
   write_bytes(lying, bytes);
-  expect_error(lying, "GLB chunk 1: truncated");
+  expect_load_error(lying, "GLB chunk 1: truncated");
 }
 
 TEST(SceneGltf, GarbageBytesAreAnError) {
@@ -734,15 +718,15 @@ TEST(SceneGltf, GarbageBytesAreAnError) {
   Bytes garbage(257);
   for (std::size_t i = 0; i < garbage.size(); ++i) garbage[i] = static_cast<std::uint8_t>((i * 7919u + 13u) & 0xFF);
   write_bytes(dir / "garbage.gltf", garbage);
-  expect_error(dir / "garbage.gltf", "not valid glTF JSON");
+  expect_load_error(dir / "garbage.gltf", "not valid glTF JSON");
   write_bytes(dir / "garbage.glb", garbage);
-  expect_error(dir / "garbage.glb", "bad magic");
+  expect_load_error(dir / "garbage.glb", "bad magic");
   write_bytes(dir / "empty.gltf", {});
-  expect_error(dir / "empty.gltf", "empty");
+  expect_load_error(dir / "empty.gltf", "empty");
   write_text(dir / "array.gltf", "[1, 2, 3]");
-  expect_error(dir / "array.gltf", "not a JSON object");
+  expect_load_error(dir / "array.gltf", "not a JSON object");
   write_text(dir / "no_asset.gltf", R"({"scenes": []})");
-  expect_error(dir / "no_asset.gltf", "not a glTF 2.0 document");
+  expect_load_error(dir / "no_asset.gltf", "not a glTF 2.0 document");
 }
 
 TEST(SceneGltf, CyclicAndSharedNodesAreErrors) {
@@ -751,17 +735,17 @@ TEST(SceneGltf, CyclicAndSharedNodesAreErrors) {
   b.node({{"children", {0}}});
   b.doc["nodes"][0]["children"] = {1};
   b.scene({0});
-  expect_error(b.write_gltf(dir.path(), "cycle"), "cyclic node hierarchy");
+  expect_load_error(b.write_gltf(dir.path(), "cycle"), "cyclic node hierarchy");
 
   GltfBuilder self = one_triangle();
   self.doc["nodes"][0]["children"] = {0};
-  expect_error(self.write_gltf(dir.path(), "self"), "cyclic node hierarchy");
+  expect_load_error(self.write_gltf(dir.path(), "self"), "cyclic node hierarchy");
 
   GltfBuilder shared = one_triangle();
   shared.node({{"children", {0}}});
   shared.node({{"children", {0}}});
   shared.scene({1, 2});
-  expect_error(shared.write_gltf(dir.path(), "shared"), "reached twice");
+  expect_load_error(shared.write_gltf(dir.path(), "shared"), "reached twice");
 }
 
 TEST(SceneGltf, UnsupportedOrMistypedContentIsAnError) {
@@ -770,34 +754,34 @@ TEST(SceneGltf, UnsupportedOrMistypedContentIsAnError) {
     GltfBuilder b = one_triangle();
     b.doc["accessors"][0]["sparse"] = {
         {"count", 1}, {"indices", {{"bufferView", 0}, {"componentType", kByte}}}, {"values", {{"bufferView", 0}}}};
-    expect_error(b.write_gltf(dir.path(), "sparse"), "accessor 0 (POSITION) is sparse");
+    expect_load_error(b.write_gltf(dir.path(), "sparse"), "accessor 0 (POSITION) is sparse");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-    expect_error(b.write_gltf(dir.path(), "draco"), "requires extension 'KHR_draco_mesh_compression'");
+    expect_load_error(b.write_gltf(dir.path(), "draco"), "requires extension 'KHR_draco_mesh_compression'");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["scene"] = "hello";
-    expect_error(b.write_gltf(dir.path(), "scene_string"), "'scene' must be a non-negative integer");
+    expect_load_error(b.write_gltf(dir.path(), "scene_string"), "'scene' must be a non-negative integer");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["accessors"][0]["type"] = "VEC2";
     b.doc["accessors"][0]["count"] = 4;
-    expect_error(b.write_gltf(dir.path(), "vec2_positions"), "(POSITION) must be VEC3 of FLOAT, got VEC2 of FLOAT");
+    expect_load_error(b.write_gltf(dir.path(), "vec2_positions"), "(POSITION) must be VEC3 of FLOAT, got VEC2 of FLOAT");
   }
   {
     GltfBuilder b;
     b.mesh(Json::array({primitive(b, {0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0})}));
     b.scene({b.node({{"mesh", 0}})});
-    expect_error(b.write_gltf(dir.path(), "four_vertices"), "TRIANGLES primitive has 4 vertices, which is not a multiple of 3");
+    expect_load_error(b.write_gltf(dir.path(), "four_vertices"), "TRIANGLES primitive has 4 vertices, which is not a multiple of 3");
   }
   {
     GltfBuilder b = one_triangle();
     b.doc["nodes"][0]["matrix"] = {1, 0, 0};
-    expect_error(b.write_gltf(dir.path(), "short_matrix"), "'matrix' must be an array of 16 numbers");
+    expect_load_error(b.write_gltf(dir.path(), "short_matrix"), "'matrix' must be an array of 16 numbers");
   }
 }
 

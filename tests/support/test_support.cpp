@@ -1,11 +1,16 @@
 #include "test_support.hpp"
 
+#include <gtest/gtest.h>
+
+#include <algorithm>
 #include <atomic>
 #include <fstream>
 #include <iterator>
 #include <cmath>
 #include <numbers>
 #include <unistd.h>
+
+#include "synthreg/error.hpp"
 
 namespace synthreg::test {
 
@@ -44,6 +49,23 @@ Bytes read_bytes(const std::filesystem::path& path) {
 
 void write_text(const std::filesystem::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
+}
+
+void expect_load_error(const std::filesystem::path& path, const std::string& fragment, const LoadOptions& options) {
+  SCOPED_TRACE(path.string());
+  try {
+    (void)load_scene(path, options);
+    ADD_FAILURE() << "loaded without an error";
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    EXPECT_NE(message.find(path.string()), std::string::npos) << message;
+    EXPECT_NE(message.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << message;
+  }
+}
+
+bool has_warning(const Scene& scene, const std::string& fragment) {
+  return std::any_of(scene.warnings.begin(), scene.warnings.end(),
+                     [&](const std::string& w) { return w.find(fragment) != std::string::npos; });
 }
 
 Scene make_plane_scene(double z, double half) {

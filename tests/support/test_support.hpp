@@ -30,6 +30,10 @@ using Bytes = std::vector<std::uint8_t>;
 /// Writes `text` byte for byte (binary mode).
 void write_text(const std::filesystem::path& path, const std::string& text);
 
+/// Expects load_scene(path) to throw synthreg::Error whose message names the file and holds `fragment`.
+void expect_load_error(const std::filesystem::path& path, const std::string& fragment, const LoadOptions& options = {});
+[[nodiscard]] bool has_warning(const Scene& scene, const std::string& fragment);
+
 /// Axis-aligned quad z = `z` spanning [-half, half]^2 in x and y, facing -z, instance 1.
 [[nodiscard]] Scene make_plane_scene(double z, double half);
 /// UV sphere of radius r centred at c with `rings` x `segments` triangles, instance 1.
