@@ -5,13 +5,23 @@ foreach(source ${SYNTHREG_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(${name} PRIVATE synthreg_generator synthreg_core GTest::gtest_main)
+  target_link_libraries(${name} PRIVATE synthreg_generator synthreg_registration synthreg_evaluator synthreg_core
+                                        GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     SYNTHREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     SYNTHREG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     SYNTHREG_BUILD_SCENE_DIR="${PROJECT_BINARY_DIR}/scenes"
-    SYNTHREG_SYNTHGEN="$<TARGET_FILE:synthgen>")
+    SYNTHREG_SYNTHGEN="$<TARGET_FILE:synthgen>"
+    SYNTHREG_PYTHON="/usr/bin/python3")
   add_dependencies(${name} synthgen synthreg_scenes)
+  # The other command-line tools, once their folders build them.
+  foreach(tool regrun regeval)
+    if(TARGET ${tool})
+      string(TOUPPER ${tool} upper)
+      target_compile_definitions(${name} PRIVATE SYNTHREG_${upper}="$<TARGET_FILE:${tool}>")
+      add_dependencies(${name} ${tool})
+    endif()
+  endforeach()
   synthreg_warnings(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "synthreg/geometry.hpp"
+#include "synthreg/problems_io.hpp"
 
 namespace synthreg {
 
@@ -34,16 +35,6 @@ struct ProblemSpec {
   void validate() const;
 };
 
-struct Problem {
-  std::uint64_t id = 0;
-  std::size_t source = 0;
-  std::size_t target = 0;
-  double overlap = 0.0;                  ///< fraction of source pixels seen by the target
-  Mat4d T_init = Mat4d::Identity();      ///< misplacement, in the target camera frame
-  double rot_deg = 0.0;                  ///< angle of T_init's rotation
-  double trans_m = 0.0;                  ///< length of T_init's translation
-  std::uint64_t seed = 0;
-};
 
 /// Samples problems. `overlap[s * n + t]` is the overlap of source s with target t;
 /// `centroid_target[s * n + t]` is the source's exact-point centroid in target coordinates
@@ -51,10 +42,5 @@ struct Problem {
 [[nodiscard]] std::vector<Problem> make_problems(const ProblemSpec& spec, std::size_t views,
                                                  const std::vector<double>& overlap,
                                                  const std::vector<Vec3d>& centroid_target, std::uint64_t seed);
-
-void write_problems_csv(const std::filesystem::path& path, const std::vector<Problem>& problems);
-/// Reads a problems.csv (ours or Fontana-style columns id,source,target,overlap,t1..t12 with
-/// optional extras). Throws synthreg::Error naming the file, line and field.
-[[nodiscard]] std::vector<Problem> read_problems_csv(const std::filesystem::path& path);
 
 }  // namespace synthreg

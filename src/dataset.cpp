@@ -1,0 +1,166 @@
+#include "synthreg/dataset.hpp"
+
+#include <cmath>
+#include <fstream>
+
+#include "synthreg/error.hpp"
+#include "synthreg/image_io.hpp"
+
+namespace synthreg {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const nlohmann::json& field(const nlohmann::json& object, const char* name, const std::string& where) {
+  if (!object.is_object() || !object.contains(name)) throw Error(where + ": missing field '" + name + "'");
+  return object.at(name);
+}
+
+double number(const nlohmann::json& object, const char* name, const std::string& where) {
+  const nlohmann::json& value = field(object, name, where);
+  if (!value.is_number() || !std::isfinite(value.get<double>()))
+    throw Error(where + ": field '" + name + "' is not a finite number");
+  return value.get<double>();
+}
+
+fs::path optional_file(const fs::path& root, const nlohmann::json& view, const char* name) {
+  if (!view.contains(name) || !view.at(name).is_string()) return {};
+  return root / view.at(name).get<std::string>();
+}
+
+}  // namespace
+
+const DatasetView& Dataset::view(std::size_t index) const {
+  if (index >= views.size())
+    throw Error((root / "dataset.json").string() + ": view " + std::to_string(index) + " does not exist (" +
+                std::to_string(views.size()) + " views)");
+  return views[index];
+}
+
+Mat4d Dataset::T_target_source(std::size_t source, std::size_t target) const {
+  return rigid_inverse(view(target).T_world_camera) * view(source).T_world_camera;
+}
+
+Dataset open_dataset(const fs::path& dir) {
+  Dataset d;
+  d.root = dir;
+  const fs::path file = dir / "dataset.json";
+  const std::string where = file.string();
+  std::ifstream in(file);
+  if (!in) throw Error(where + ": cannot open (not a synthgen dataset?)");
+  try {
+    d.manifest = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(where + ": not valid JSON: " + e.what());
+  }
+  const nlohmann::json& m = d.manifest;
+  if (!m.is_object() || m.value("format", std::string()) != "synthreg-dataset")
+    throw Error(where + ": field 'format' is not \"synthreg-dataset\"");
+  if (number(m, "format_version", where) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
+
+  const nlohmann::json& k = field(m, "intrinsics", where);
+  const std::string kw = where + ": intrinsics";
+  d.intrinsics.width = static_cast<int>(number(k, "width", kw));
+  d.intrinsics.height = static_cast<int>(number(k, "height", kw));
+  d.intrinsics.fx = number(k, "fx", kw);
+  d.intrinsics.fy = number(k, "fy", kw);
+  d.intrinsics.cx = number(k, "cx", kw);
+  d.intrinsics.cy = number(k, "cy", kw);
+  d.intrinsics.validate(kw);
+  if (m.contains("depth_png")) d.depth_scale = number(m.at("depth_png"), "scale", where + ": depth_png");
+  if (!(d.depth_scale > 0)) throw Error(where + ": depth_png.scale must be positive");
+  if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = m.at("sensor").value("model", std::string());
+  if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = m.at("scene").value("sha256", std::string());
+
+  const nlohmann::json& views = field(m, "views", where);
+  if (!views.is_array()) throw Error(where + ": field 'views' is not an array");
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const nlohmann::json& v = views[i];
+    const std::string vw = where + ": views[" + std::to_string(i) + "]";
+    DatasetView view;
+    view.index = i;
+    if (number(v, "index", vw) != static_cast<double>(i)) throw Error(vw + ": field 'index' is not " + std::to_string(i));
+    const nlohmann::json& pose = field(v, "T_world_camera", vw);
+    if (!pose.is_array() || pose.size() != 16) throw Error(vw + ": field 'T_world_camera' is not 16 numbers");
+    for (std::size_t e = 0; e < 16; ++e) {
+      if (!pose[e].is_number() || !std::isfinite(pose[e].get<double>()))
+        throw Error(vw + ": T_world_camera[" + std::to_string(e) + "] is not a finite number");
+      view.T_world_camera(static_cast<int>(e / 4), static_cast<int>(e % 4)) = pose[e].get<double>();
+    }
+    const Mat3d R = view.T_world_camera.topLeftCorner<3, 3>();
+    if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+      throw Error(vw + ": T_world_camera is not a rigid transform");
+    view.rgb = optional_file(dir, v, "rgb");
+    view.depth = optional_file(dir, v, "depth");
+    view.gt_depth = optional_file(dir, v, "gt_depth");
+    view.gt_range = optional_file(dir, v, "gt_range");
+    view.gt_normal = optional_file(dir, v, "gt_normal");
+    view.gt_instance = optional_file(dir, v, "gt_instance");
+    view.cloud = optional_file(dir, v, "cloud");
+    view.scan = optional_file(dir, v, "scan");
+    d.views.push_back(std::move(view));
+  }
+  return d;
+}
+
+std::vector<Problem> read_dataset_problems(const Dataset& dataset) {
+  const fs::path file = dataset.root / "problems.csv";
+  if (!fs::exists(file)) return {};
+  std::vector<Problem> problems = read_problems_csv(file);
+  for (const Problem& p : problems)
+    if (p.source >= dataset.views.size() || p.target >= dataset.views.size())
+      throw Error(file.string() + ": problem " + std::to_string(p.id) + " names a view that does not exist (" +
+                  std::to_string(dataset.views.size()) + " views)");
+  return problems;
+}
+
+std::vector<float> read_depth_image(const fs::path& path, int width, int height, double png_scale) {
+  std::vector<float> depth;
+  int w = 0, h = 0, c = 0;
+  std::string ext = path.extension().string();
+  if (ext == ".exr") {
+    ImageData<float> image = read_image_float(path);
+    w = image.width, h = image.height, c = image.channels;
+    depth = std::move(image.pixels);
+  } else {
+    ImageData<std::uint16_t> image = read_image_u16(path);
+    w = image.width, h = image.height, c = image.channels;
+    depth.resize(image.pixels.size());
+    for (std::size_t i = 0; i < depth.size(); ++i)
+      depth[i] = static_cast<float>(static_cast<double>(image.pixels[i]) / png_scale);
+  }
+  if (w != width || h != height || c != 1)
+    throw Error(path.string() + ": depth image is " + std::to_string(w) + "x" + std::to_string(h) + "x" +
+                std::to_string(c) + ", expected " + std::to_string(width) + "x" + std::to_string(height) + "x1");
+  for (float& z : depth)
+    if (!std::isfinite(z) || z < 0) z = 0;  // no measurement
+  return depth;
+}
+
+std::vector<float> read_measured_depth(const Dataset& dataset, std::size_t view) {
+  const DatasetView& v = dataset.view(view);
+  if (v.depth.empty()) throw Error((dataset.root / "dataset.json").string() + ": view " + std::to_string(view) + " has no depth image");
+  return read_depth_image(v.depth, dataset.intrinsics.width, dataset.intrinsics.height, dataset.depth_scale);
+}
+
+std::vector<float> read_exact_depth(const Dataset& dataset, std::size_t view) {
+  const DatasetView& v = dataset.view(view);
+  if (v.gt_depth.empty()) throw Error((dataset.root / "dataset.json").string() + ": view " + std::to_string(view) + " has no exact depth");
+  return read_depth_image(v.gt_depth, dataset.intrinsics.width, dataset.intrinsics.height, 1.0);
+}
+
+std::vector<std::uint8_t> read_color(const Dataset& dataset, std::size_t view) {
+  const DatasetView& v = dataset.view(view);
+  if (v.rgb.empty()) throw Error((dataset.root / "dataset.json").string() + ": view " + std::to_string(view) + " has no colour image");
+  ImageData<std::uint8_t> image = read_image_u8(v.rgb);
+  if (image.width != dataset.intrinsics.width || image.height != dataset.intrinsics.height || image.channels < 3)
+    throw Error(v.rgb.string() + ": colour image does not match the intrinsics' size or has fewer than 3 channels");
+  if (image.channels == 3) return std::move(image.pixels);
+  std::vector<std::uint8_t> rgb(image.pixels.size() / static_cast<std::size_t>(image.channels) * 3);
+  for (std::size_t i = 0, n = rgb.size() / 3; i < n; ++i)
+    for (std::size_t c = 0; c < 3; ++c) rgb[3 * i + c] = image.pixels[i * static_cast<std::size_t>(image.channels) + c];
+  return rgb;
+}
+
+}  // namespace synthreg
