@@ -1,6 +1,26 @@
-# synthreg_evaluator: regeval's metrics, statistics and reports. Not built yet: issue 4 fills
-# this folder. The target exists so that the layout and the install export are fixed now.
-add_library(synthreg_evaluator INTERFACE)
+# synthreg_evaluator: regeval's metrics, statistics, result readers and reports; and the regeval
+# tool. Depends on the core library only (DESIGN.md).
+file(GLOB SYNTHREG_EVALUATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER SYNTHREG_EVALUATOR_SOURCES EXCLUDE REGEX "regeval_main\\.cpp$")
+if(SYNTHREG_EVALUATOR_SOURCES)
+  add_library(synthreg_evaluator ${SYNTHREG_EVALUATOR_SOURCES})
+  target_include_directories(synthreg_evaluator PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_link_libraries(synthreg_evaluator PUBLIC synthreg_core PRIVATE TBB::tbb)
+  synthreg_warnings(synthreg_evaluator)
+  install(DIRECTORY include/synthreg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+else()
+  add_library(synthreg_evaluator INTERFACE)
+  target_link_libraries(synthreg_evaluator INTERFACE synthreg_core)
+endif()
 add_library(synthreg::evaluator ALIAS synthreg_evaluator)
-target_link_libraries(synthreg_evaluator INTERFACE synthreg_core)
 install(TARGETS synthreg_evaluator EXPORT synthregTargets)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regeval_main.cpp)
+  add_executable(regeval regeval_main.cpp)
+  target_link_libraries(regeval PRIVATE synthreg_evaluator CLI11::CLI11 TBB::tbb)
+  target_compile_definitions(regeval PRIVATE SYNTHREG_VERSION="${PROJECT_VERSION}")
+  synthreg_warnings(regeval)
+  install(TARGETS regeval EXPORT synthregTargets)
+endif()

@@ -1,13 +1,13 @@
 #include "synthreg/noise/gaussian.hpp"
 
 #include "synthreg/error.hpp"
-#include "synthreg/noise/params.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/rng.hpp"
 
 namespace synthreg {
 
 GaussianSensor::GaussianSensor(const SensorParams& params) {
-  ParamReader reader("gaussian", params);
+  ParamReader reader("sensor 'gaussian'", params);
   reader.read("a", a_);
   reader.read("b", b_);
   reader.read("min_depth", min_depth_);

@@ -1,12 +1,12 @@
 // The exact sensor: the measurement is the ground truth.
 #include "synthreg/noise/ideal.hpp"
 
-#include "synthreg/noise/params.hpp"
+#include "synthreg/params.hpp"
 
 namespace synthreg {
 
 IdealSensor::IdealSensor(const SensorParams& params) {
-  ParamReader reader("ideal", params);
+  ParamReader reader("sensor 'ideal'", params);
   reader.finish();
 }
 

@@ -12,7 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "synthreg/error.hpp"
-#include "synthreg/noise/params.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/rng.hpp"
 
 namespace synthreg {
@@ -76,7 +76,7 @@ struct Scratch {
 }  // namespace
 
 KinectV1Sensor::KinectV1Sensor(const SensorParams& params) {
-  ParamReader reader("kinect_v1", params);
+  ParamReader reader("sensor 'kinect_v1'", params);
   reader.read("baseline", baseline_);
   reader.read("min_depth", min_depth_);
   reader.read("max_depth", max_depth_);

@@ -15,7 +15,7 @@
 #include <tbb/task_arena.h>
 
 #include "synthreg/error.hpp"
-#include "synthreg/noise/params.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/rng.hpp"
 
 namespace synthreg {
@@ -106,7 +106,7 @@ TofSensor::TofSensor(const SensorParams& params) {
     else throw Error("sensor 'tof': parameter unwrap_fail=" + it->second + " must be wrap or invalid");
     numeric.erase(it);
   }
-  ParamReader reader("tof", numeric);
+  ParamReader reader("sensor 'tof'", numeric);
   reader.read("supersample", supersample_);
   reader.read("adaptive", adaptive_);
   reader.read("edge_tolerance", edge_tolerance_);

@@ -13,6 +13,7 @@
 
 #include "synthreg/camera.hpp"
 #include "synthreg/frame.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/raycaster.hpp"
 
 namespace synthreg {
@@ -43,7 +44,7 @@ class SensorModel {
   [[nodiscard]] virtual Measurement measure(const Frame& exact, const SensorContext& context) const = 0;
 };
 
-using SensorParams = std::map<std::string, std::string>;
+using SensorParams = KeyValues;
 
 /// Creates a model by name (`ideal`, `gaussian`) with `key=value` overrides of its preset.
 /// Throws synthreg::Error for an unknown model, an unknown key or a bad value.

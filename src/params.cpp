@@ -1,4 +1,4 @@
-#include "synthreg/noise/params.hpp"
+#include "synthreg/params.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -15,7 +15,7 @@ void ParamReader::read(const std::string& key, double& value) {
   double parsed = 0.0;
   const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), parsed);
   if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(parsed))
-    throw Error("sensor '" + model_ + "': parameter " + key + "=" + text + " is not a finite number");
+    throw Error(owner_ + ": parameter " + key + "=" + text + " is not a finite number");
   value = parsed;
 }
 
@@ -24,7 +24,7 @@ void ParamReader::finish() const {
     if (!used_.count(key)) {
       std::string known;
       for (const auto& k : used_) known += (known.empty() ? "" : ", ") + k;
-      throw Error("sensor '" + model_ + "': unknown parameter '" + key + "' (known: " + (known.empty() ? "none" : known) + ")");
+      throw Error(owner_ + ": unknown parameter '" + key + "' (known: " + (known.empty() ? "none" : known) + ")");
     }
 }
 
