@@ -6,7 +6,7 @@ add_library(synthreg::generator ALIAS synthreg_generator)
 target_include_directories(synthreg_generator PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(synthreg_generator PUBLIC synthreg_core synthreg_noise PRIVATE TBB::tbb)
+target_link_libraries(synthreg_generator PUBLIC synthreg_core synthreg_noise PRIVATE TBB::tbb nanoflann::nanoflann)
 target_compile_definitions(synthreg_generator PRIVATE
   SYNTHREG_VERSION="${PROJECT_VERSION}"
   SYNTHREG_BUILD_SCENE_DIR="${PROJECT_BINARY_DIR}/scenes"

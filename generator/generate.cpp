@@ -16,7 +16,9 @@
 #include "synthreg/error.hpp"
 #include "synthreg/generator/overlap.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/noise/lidar.hpp"
 #include "synthreg/pose_io.hpp"
+#include "synthreg/scan_ply.hpp"
 #include "synthreg/sha256.hpp"
 
 #ifndef SYNTHREG_VERSION
@@ -137,6 +139,25 @@ class FolderGuard {
   fs::path path_;
 };
 
+// The old dataset (with --overwrite) is only removed once the new one is complete.
+void move_into_place(const fs::path& tmp, const fs::path& target) {
+  std::error_code ec;
+  if (fs::exists(target, ec)) {
+    const fs::path old = sibling(target, ".old-");
+    fs::rename(target, old, ec);
+    if (ec) throw Error(target.string() + ": cannot replace existing folder: " + ec.message());
+    fs::rename(tmp, target, ec);
+    if (ec) {
+      fs::rename(old, target);
+      throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
+    }
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(tmp, target, ec);
+    if (ec) throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
+  }
+}
+
 nlohmann::json intrinsics_json(const PinholeIntrinsics& k) {
   return {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
 }
@@ -200,6 +221,273 @@ PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) 
   return cloud;
 }
 
+namespace {
+
+// Scan datasets (LiDAR / TLS, docs/dataset_format.md "Scans"): scan/NNNNNN.ply per station
+// instead of the image folders; poses are T_world_sensor; overlap by nearest exact points.
+GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, const fs::path& scene_path,
+                               const std::string& scene_sha, const RayCaster& caster, std::vector<Problem> problems,
+                               const fs::path& target, GenerateSummary summary, Clock::time_point t_start) {
+  if (!is_scan_model(opt.sensor))
+    throw Error("--cross-sensor needs a scan --sensor (" + std::string("vlp16, hdl64, tls") + "), not '" + opt.sensor + "'");
+  const bool cross = !opt.cross_sensor.empty();
+  if (cross && !is_scan_model(opt.cross_sensor))
+    throw Error("--cross-sensor '" + opt.cross_sensor + "' is not a scan model (known: vlp16, hdl64, tls)");
+  const auto primary = make_scan_model(opt.sensor, opt.sensor_params);
+  const auto secondary = cross ? make_scan_model(opt.cross_sensor, opt.cross_sensor_params) : nullptr;
+  RigSpec spec = opt.rig;
+  if (cross) spec.views = 2 * opt.rig.views;
+  // Scanners stand inside the scene, not where a camera would fit it in view: unless given,
+  // the ring radius is a quarter of the smaller horizontal box extent, and the stations stand
+  // 1.8 m (a vehicle roof / tripod) above the scene's lowest point.
+  const Aabb bounds = scene.bounds();
+  const bool auto_radius = spec.radius <= 0.0 && spec.kind != "file";
+  if (auto_radius) spec.radius = 0.25 * std::min(bounds.hi.x() - bounds.lo.x(), bounds.hi.z() - bounds.lo.z());
+  const bool auto_height = !spec.height_given && spec.kind != "file";
+  if (auto_height) {
+    spec.height = double(bounds.lo.y()) + 1.8 - 0.5 * (double(bounds.lo.y()) + double(bounds.hi.y()));
+    spec.height_given = true;
+  }
+  Rig rig = make_rig(spec, caster, opt.intrinsics, opt.seed);
+  if (auto_radius) rig.description["radius_rule"] = "scan default: 0.25 x the smaller horizontal extent of the scene box";
+  if (auto_height) rig.description["height_rule"] = "scan default: 1.8 m above the scene box's lowest point";
+  const std::size_t stations = rig.T_world_camera.size();
+  const std::size_t per_sensor = cross ? stations / 2 : stations;
+  const std::size_t n_views = cross ? 2 * per_sensor : stations;
+  // View i: which model, which station. Cross: 0..n-1 the --sensor at even stations, n..2n-1
+  // the --cross-sensor at odd ones, so the two sensors never share a station.
+  std::vector<const ScanModel*> model_of(n_views);
+  std::vector<Mat4d> T_world_sensor(n_views), T_world_sensor_end(n_views);
+  if (!(opt.platform_speed >= 0.0 && opt.platform_speed <= 100.0)) throw Error("--platform-speed must be in [0, 100] m/s");
+  const bool moving = opt.platform_speed > 0.0;
+  for (std::size_t i = 0; i < n_views; ++i) {
+    const bool second = cross && i >= per_sensor;
+    const std::size_t station = cross ? 2 * (i % per_sensor) + (second ? 1 : 0) : i;
+    model_of[i] = second ? secondary.get() : primary.get();
+    T_world_sensor[i] = sensor_pose_from_camera(rig.T_world_camera[station]);
+    T_world_sensor_end[i] = T_world_sensor[i];
+    if (moving) {
+      if (dynamic_cast<const SpinningLidar*>(model_of[i]) == nullptr)
+        throw Error("--platform-speed needs a spinning LiDAR (vlp16, hdl64), not '" + model_of[i]->name() + "'");
+      Mat4d drive = Mat4d::Identity();
+      drive(0, 3) = opt.platform_speed * model_of[i]->scan_seconds();
+      T_world_sensor_end[i] = T_world_sensor[i] * drive;
+    }
+  }
+
+  std::error_code ec;
+  const fs::path tmp = sibling(target, ".tmp-");
+  fs::remove_all(tmp, ec);
+  FolderGuard guard(tmp);
+  fs::create_directories(tmp / "scan", ec);
+  if (ec) throw Error((tmp / "scan").string() + ": cannot create folder: " + ec.message());
+
+  // Scans one after another, each parallel over its beams; only exact world points are kept.
+  struct ScanStats {
+    std::size_t points = 0, beams = 0;
+    double range_min = 0.0, range_max = 0.0;
+    Vec3d centroid_sensor = Vec3d::Zero();
+  };
+  std::vector<std::vector<Vec3f>> exact_world(n_views);
+  std::vector<ScanStats> stats(n_views);
+  for (std::size_t i = 0; i < n_views; ++i) {
+    auto t0 = Clock::now();
+    const ScanModel& model = *model_of[i];
+    const auto view = static_cast<std::uint32_t>(i);
+    const Scan scan = moving ? model.scan_moving(caster, T_world_sensor[i], T_world_sensor_end[i], opt.seed, view)
+                             : model.scan(caster, T_world_sensor[i], opt.seed, view);
+    summary.seconds_render += seconds_since(t0);
+    t0 = Clock::now();
+    write_scan_ply(tmp / "scan" / (view_name(i) + ".ply"), scan,
+                   {"synthreg scan view " + std::to_string(i) + ", sensor " + model.name(),
+                    "frame: sensor, x forward, y left, z up; pose T_world_sensor in groundtruth.txt",
+                    "azimuth radians counter-clockwise from +x; time seconds since scan start; ranges metres"});
+    ScanStats& st = stats[i];
+    st.points = scan.points.size();
+    st.beams = scan.beams;
+    double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+    Vec3d sum = Vec3d::Zero();
+    const Mat4d T_sensor_world = rigid_inverse(T_world_sensor[i]);
+    exact_world[i].reserve(scan.points.size());
+    for (std::size_t j = 0; j < scan.points.size(); ++j) {
+      // Moving: each point is in the sensor frame at its firing time.
+      const Mat4d T = moving ? interpolate_pose(T_world_sensor[i], T_world_sensor_end[i],
+                                                std::clamp(double(scan.points[j].time) / model.scan_seconds(), 0.0, 1.0))
+                             : T_world_sensor[i];
+      const Vec3d w = T.topLeftCorner<3, 3>() * scan.exact_point(j) + T.topRightCorner<3, 1>();
+      sum += T_sensor_world.topLeftCorner<3, 3>() * w + T_sensor_world.topRightCorner<3, 1>();
+      exact_world[i].push_back(w.cast<float>());
+      lo = std::min(lo, double(scan.points[j].range));
+      hi = std::max(hi, double(scan.points[j].range));
+    }
+    st.range_min = st.points ? lo : 0.0;
+    st.range_max = hi;
+    st.centroid_sensor = st.points ? Vec3d(sum / double(st.points)) : Vec3d::Zero();
+    summary.seconds_write += seconds_since(t0);
+    if (opt.progress) opt.progress(static_cast<int>(i + 1), static_cast<int>(n_views));
+  }
+
+  // Overlap of every ordered pair (ScanOverlapTarget::covers), parallel over pairs.
+  auto t0 = Clock::now();
+  tbb::task_arena arena(opt.threads > 0 ? opt.threads : int{tbb::task_arena::automatic});
+  std::vector<std::unique_ptr<ScanOverlapTarget>> targets(n_views);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, n_views, [&](std::size_t i) {
+      targets[i] = std::make_unique<ScanOverlapTarget>(exact_world[i], T_world_sensor[i].topRightCorner<3, 1>(),
+                                                       model_of[i]->angular_spacing());
+    });
+  });
+  std::vector<double> overlap(n_views * n_views, 1.0);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, n_views * n_views, [&](std::size_t p) {
+      const std::size_t s = p / n_views, t = p % n_views;
+      if (s != t) overlap[p] = scan_overlap(exact_world[s], *targets[t]);
+    });
+  });
+  targets.clear();
+  std::string pairs =
+      "# every ordered view pair; overlap = fraction of the source scan's exact points with a target exact point within\n"
+      "# max(1 cm, 3 x the target scanner's angular spacing x distance to the target station) (docs/dataset_format.md)\n"
+      "# t00..t23: row-major 3x4 of T_gt = inv(T_world_target) * T_world_source, mapping source-sensor into target-sensor coordinates\n"
+      "source,target,overlap,t00,t01,t02,t03,t10,t11,t12,t13,t20,t21,t22,t23\n";
+  for (std::size_t s = 0; s < n_views; ++s)
+    for (std::size_t t = 0; t < n_views; ++t) {
+      if (s == t) continue;
+      const Mat4d T_gt = rigid_inverse(T_world_sensor[t]) * T_world_sensor[s];
+      pairs += std::to_string(s) + "," + std::to_string(t) + "," + exact_number(overlap[s * n_views + t]) + pose_row(T_gt) + "\n";
+    }
+  write_text(tmp / "pairs.csv", pairs);
+
+  // Problems: same protocols; cross-source datasets pair only views of different sensors.
+  std::vector<Vec3d> centroid_target(n_views * n_views, Vec3d::Zero());
+  std::vector<double> eligible = overlap;
+  for (std::size_t s = 0; s < n_views; ++s)
+    for (std::size_t t = 0; t < n_views; ++t) {
+      const Mat4d T_gt = rigid_inverse(T_world_sensor[t]) * T_world_sensor[s];
+      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * stats[s].centroid_sensor + T_gt.topRightCorner<3, 1>();
+      if (cross && (s < per_sensor) == (t < per_sensor)) eligible[s * n_views + t] = -1.0;  // below any --min-overlap
+    }
+  if (!opt.problems.from.empty()) {
+    for (Problem& p : problems) {
+      if (p.source >= n_views || p.target >= n_views || p.source == p.target)
+        throw Error(opt.problems.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) +
+                    " -> " + std::to_string(p.target) + " are not a pair of this dataset's " + std::to_string(n_views) + " views");
+      p.overlap = overlap[p.source * n_views + p.target];
+    }
+  } else {
+    problems = make_problems(opt.problems, n_views, eligible, centroid_target, opt.seed);
+  }
+  write_problems_csv(tmp / "problems.csv", problems);
+  summary.problems = problems.size();
+
+  std::vector<StampedPose> stamped;
+  for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), T_world_sensor[i]});
+  write_tum(tmp / "groundtruth.txt", stamped);
+  write_log(tmp / "trajectory.log", T_world_sensor);
+
+  nlohmann::json manifest;
+  manifest["format"] = "synthreg-dataset";
+  manifest["format_version"] = kDatasetFormatVersion;
+  manifest["tool"] = "synthgen";
+  manifest["tool_version"] = SYNTHREG_VERSION;
+  manifest["command_line"] = opt.command_line;
+  const Aabb box = scene.bounds();
+  manifest["scene"] = {{"path", scene_path.string()},
+                       {"sha256", scene_sha},
+                       {"triangles", scene.triangle_count()},
+                       {"meshes", scene.meshes.size()},
+                       {"instances", scene.instance_names},
+                       {"bounds_min", {box.lo.x(), box.lo.y(), box.lo.z()}},
+                       {"bounds_max", {box.hi.x(), box.hi.y(), box.hi.z()}},
+                       {"allow_missing_textures", opt.load.allow_missing_textures},
+                       {"warnings", scene.warnings}};
+  manifest["output"] = "scan";
+  manifest["sensor"] = {{"model", primary->name()}, {"parameters", primary->parameters()}};
+  if (cross)
+    manifest["cross_sensor"] = {{"model", secondary->name()},
+                                {"parameters", secondary->parameters()},
+                                {"views", {per_sensor, n_views - 1}},
+                                {"problems", "only between views of different sensors"}};
+  manifest["platform"] = {{"speed_m_s", opt.platform_speed},
+                          {"motion", moving ? "T_world_sensor at firing time t = interpolate_pose(T_world_sensor, T_world_sensor_end, "
+                                              "t / scan_seconds): slerp + linear; points in the sensor frame at their firing time"
+                                            : "static"}};
+  manifest["seed"] = opt.seed;
+  nlohmann::json rig_json = rig.description;
+  rig_json["stations"] = "levelled rig camera poses: origin kept, sensor z = world +Y, sensor x = camera view direction projected";
+  if (cross) rig_json["station_assignment"] = "view i < n: station 2i (--sensor); view n + i: station 2i + 1 (--cross-sensor)";
+  manifest["rig"] = rig_json;
+  const ProblemSpec& ps = opt.problems;
+  manifest["problems"] = {{"file", "problems.csv"},
+                          {"count", problems.size()},
+                          {"protocol", ps.from.empty() ? ps.protocol : "file"},
+                          {"from", ps.from.string()},
+                          {"min_overlap", ps.min_overlap},
+                          {"max_overlap", ps.max_overlap},
+                          {"perturbations", ps.perturbations},
+                          {"translation_m", {ps.t_lo, ps.t_hi}},
+                          {"rotation_deg", {ps.rot_lo_deg, ps.rot_hi_deg}},
+                          {"grid_rotation_deg", ps.grid_rot_deg},
+                          {"grid_translation_m", ps.grid_trans_m},
+                          {"centroid", "mean of the source scan's exact points"},
+                          {"rng", "KeyedRng(seed, view 0, stream kProblems) at the problem id"}};
+  manifest["scan_ply"] = {{"format", "binary_little_endian"},
+                          {"properties", {"x", "y", "z", "intensity", "ring", "azimuth", "time", "range_gt", "range", "instance"}},
+                          {"types", {"float", "float", "float", "float", "ushort", "float", "float", "float", "float", "ushort"}},
+                          {"exact_point", "(x, y, z) * range_gt / range"}};
+  manifest["conventions"] = {{"pose", "sensor-to-world T_world_sensor; sensor frame x forward, y left, z up (Velodyne)"},
+                             {"azimuth", "radians in [0, 2pi), atan2(y, x), counter-clockwise from +x"},
+                             {"time", "seconds since the start of the scan (beam firing time)"},
+                             {"world", "scene file frame; glTF +Y up"},
+                             {"units", "metres"}};
+  nlohmann::json views = nlohmann::json::array();
+  std::size_t points = 0, beams = 0;
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (std::size_t i = 0; i < n_views; ++i) {
+    const ScanStats& st = stats[i];
+    points += st.points;
+    beams += st.beams;
+    if (st.points) {
+      lo = std::min(lo, st.range_min);
+      hi = std::max(hi, st.range_max);
+    }
+    std::vector<double> pose;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) pose.push_back(T_world_sensor[i](r, c));
+    std::vector<double> pose_end;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) pose_end.push_back(T_world_sensor_end[i](r, c));
+    views.push_back({{"index", i},
+                     {"sensor", model_of[i]->name()},
+                     {"scan", "scan/" + view_name(i) + ".ply"},
+                     {"T_world_sensor", pose},
+                     {"T_world_sensor_end", pose_end},
+                     {"points", st.points},
+                     {"beams", st.beams},
+                     {"return_fraction", st.beams ? double(st.points) / double(st.beams) : 0.0},
+                     {"range_min", st.range_min},
+                     {"range_max", st.range_max}});
+  }
+  manifest["views"] = views;
+  write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
+  summary.seconds_write += seconds_since(t0);
+
+  move_into_place(tmp, target);
+  guard.release();
+  summary.output = target;
+  summary.views = static_cast<int>(n_views);
+  summary.scan = true;
+  summary.scan_points = points;
+  summary.scan_return_fraction = beams ? double(points) / double(beams) : 0.0;
+  summary.mean_valid_fraction = summary.scan_return_fraction;
+  summary.min_depth = std::isfinite(lo) ? lo : 0.0;
+  summary.max_depth = hi;
+  summary.seconds_total = seconds_since(t_start);
+  return summary;
+}
+
+}  // namespace
+
 GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const auto t_start = Clock::now();
   GenerateSummary summary;
@@ -219,6 +507,16 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const fs::path parent = target.parent_path();
   if (!fs::is_directory(parent, ec)) throw Error(target.string() + ": parent folder does not exist");
 
+  // Scan models and their parameters are checked before the scene is loaded: bad input fails fast.
+  if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty()) {
+    if (!is_scan_model(opt.sensor))
+      throw Error("--cross-sensor needs a scan --sensor (vlp16, hdl64, tls), not '" + opt.sensor + "'");
+    if (!opt.cross_sensor.empty() && !is_scan_model(opt.cross_sensor))
+      throw Error("--cross-sensor '" + opt.cross_sensor + "' is not a scan model (known: vlp16, hdl64, tls)");
+    (void)make_scan_model(opt.sensor, opt.sensor_params);
+    if (!opt.cross_sensor.empty()) (void)make_scan_model(opt.cross_sensor, opt.cross_sensor_params);
+  }
+
   // 1. Load the scene and build the BVH (before anything is written, so bad input leaves nothing).
   auto t0 = Clock::now();
   const fs::path scene_path = opt.scene.empty() ? default_scene_path() : opt.scene;
@@ -232,6 +530,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   t0 = Clock::now();
   const RayCaster caster(scene, opt.threads);
   summary.seconds_bvh = seconds_since(t0);
+  if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty())
+    return generate_scans(opt, scene, scene_path, scene_sha, caster, std::move(problems), target, std::move(summary), t_start);
 
   const auto sensor = make_sensor_model(opt.sensor, opt.sensor_params);
   const Rig rig = make_rig(opt.rig, caster, opt.intrinsics, opt.seed);
@@ -428,21 +728,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
   summary.seconds_write += seconds_since(t0);
 
-  // 6. Into place: the old dataset (with --overwrite) is only removed once the new one is complete.
-  if (fs::exists(target, ec)) {
-    const fs::path old = sibling(target, ".old-");
-    fs::rename(target, old, ec);
-    if (ec) throw Error(target.string() + ": cannot replace existing folder: " + ec.message());
-    fs::rename(tmp, target, ec);
-    if (ec) {
-      fs::rename(old, target);
-      throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
-    }
-    fs::remove_all(old, ec);
-  } else {
-    fs::rename(tmp, target, ec);
-    if (ec) throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
-  }
+  // 6. Into place.
+  move_into_place(tmp, target);
   guard.release();
 
   summary.output = target;

@@ -70,8 +70,19 @@ int main(int argc, char** argv) {
   app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
   app.add_option("--cy", cy, "Principal point y (default: preset, or (height-1)/2 if the size changed)");
   app.add_flag("--list-cameras", list_cameras, "List the intrinsics presets and exit");
-  app.add_option("--sensor", opt.sensor, "Sensor model: ideal | gaussian | kinect_v1 | tof (docs/sensors.md)")->capture_default_str();
+  app.add_option("--sensor", opt.sensor,
+                 "Sensor model: ideal | gaussian | kinect_v1 | tof (images), vlp16 | hdl64 | tls (scans: scan/*.ply "
+                 "instead of images; docs/sensors.md)")
+      ->capture_default_str();
   app.add_option("--sensor-param", sensor_params, "Sensor parameter override key=value (repeatable)");
+  std::vector<std::string> cross_params;
+  app.add_option("--cross-sensor", opt.cross_sensor,
+                 "Cross-source scans: a second scan model (vlp16 | hdl64 | tls); 2 x --views stations, views 0..n-1 --sensor, "
+                 "n..2n-1 this one, problems only across sensors");
+  app.add_option("--cross-sensor-param", cross_params, "Parameter override key=value of the --cross-sensor (repeatable)");
+  app.add_option("--platform-speed", opt.platform_speed,
+                 "Spinning LiDAR on a moving platform: drive forward at this speed (m/s) during each revolution (0 = static)")
+      ->capture_default_str();
   app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
       ->check(CLI::IsMember({"lambert", "albedo"}))
       ->capture_default_str();
@@ -141,6 +152,14 @@ int main(int argc, char** argv) {
       }
       opt.sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
     }
+    for (const std::string& kv : cross_params) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        std::cerr << "synthgen: --cross-sensor-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
+        return 2;
+      }
+      opt.cross_sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
     opt.render.shading = synthreg::shading_from_string(shading);
     opt.problems.apply_protocol_defaults();
     if (rot_range.size() == 2) {
@@ -168,8 +187,13 @@ int main(int argc, char** argv) {
       for (const std::string& w : s.warnings) std::fprintf(stderr, "synthgen: warning: %s\n", w.c_str());
       std::printf("dataset: %s\n", s.output.c_str());
       std::printf("scene:   %s (%zu triangles)\n", s.scene.c_str(), s.triangles);
-      std::printf("views:   %d at %dx%d, sensor %s, valid pixels %.1f %%, depth %.3f-%.3f m\n", s.views, opt.intrinsics.width,
-                  opt.intrinsics.height, opt.sensor.c_str(), 100.0 * s.mean_valid_fraction, s.min_depth, s.max_depth);
+      if (s.scan)
+        std::printf("scans:   %d, sensor %s%s%s, %zu points (%.1f %% of beams returned), range %.3f-%.3f m\n", s.views,
+                    opt.sensor.c_str(), opt.cross_sensor.empty() ? "" : " + ", opt.cross_sensor.c_str(), s.scan_points,
+                    100.0 * s.scan_return_fraction, s.min_depth, s.max_depth);
+      else
+        std::printf("views:   %d at %dx%d, sensor %s, valid pixels %.1f %%, depth %.3f-%.3f m\n", s.views, opt.intrinsics.width,
+                    opt.intrinsics.height, opt.sensor.c_str(), 100.0 * s.mean_valid_fraction, s.min_depth, s.max_depth);
       std::printf("problems: %zu (%s)\n", s.problems, opt.problems.from.empty() ? opt.problems.protocol.c_str() : "from file");
       std::printf("time:    %.3f s (load %.3f, BVH %.3f, render %.3f, encode+write+overlap %.3f)\n", s.seconds_total, s.seconds_load,
                   s.seconds_bvh, s.seconds_render, s.seconds_write);

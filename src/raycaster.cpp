@@ -468,6 +468,64 @@ void RayCaster::intersect(std::span<const WorldRay> rays, std::span<WorldHit> hi
   impl_->check("intersecting rays");
 }
 
+void RayCaster::intersect_coherent(std::span<const WorldRay> rays, std::span<WorldHit> hits) const {
+  if (hits.size() != rays.size()) throw Error("ray caster: intersect needs one hit slot per ray");
+  const Impl& impl = *impl_;
+  const std::size_t packets = (rays.size() + 15) / 16;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, packets, 16), [&](const tbb::blocked_range<std::size_t>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      for (std::size_t p = range.begin(); p != range.end(); ++p) {
+        alignas(64) RTCRayHit16 rh;
+        alignas(64) int valid[16];
+        for (int j = 0; j < 16; ++j) {
+          const std::size_t i = 16 * p + static_cast<std::size_t>(j);
+          const bool usable = i < rays.size() && rays[i].origin.allFinite() && rays[i].direction.allFinite() &&
+                              rays[i].direction.squaredNorm() != 0.0;
+          valid[j] = usable ? -1 : 0;
+          const RTCRayHit one = usable ? single_ray(rays[i].origin, rays[i].direction, rays[i].t_near, rays[i].t_far)
+                                       : single_ray(Vec3d::Zero(), Vec3d::UnitZ(), 0.0, 0.0);
+          rh.ray.org_x[j] = one.ray.org_x;
+          rh.ray.org_y[j] = one.ray.org_y;
+          rh.ray.org_z[j] = one.ray.org_z;
+          rh.ray.dir_x[j] = one.ray.dir_x;
+          rh.ray.dir_y[j] = one.ray.dir_y;
+          rh.ray.dir_z[j] = one.ray.dir_z;
+          rh.ray.tnear[j] = one.ray.tnear;
+          rh.ray.tfar[j] = one.ray.tfar;
+          rh.ray.time[j] = 0.f;
+          rh.ray.mask[j] = 0xFFFFFFFFu;
+          rh.ray.id[j] = static_cast<unsigned>(j);
+          rh.ray.flags[j] = 0;
+          rh.hit.geomID[j] = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.primID[j] = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0][j] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect16(valid, impl.rtc, &ctx, &rh);
+        for (int j = 0; j < 16; ++j) {
+          const std::size_t i = 16 * p + static_cast<std::size_t>(j);
+          if (i >= rays.size()) break;
+          WorldHit& hit = hits[i];
+          hit = WorldHit{};
+          if (!valid[j] || rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) continue;
+          const WorldRay& ray = rays[i];
+          const Resolved r = impl.resolve(ray.origin, ray.direction, rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j]);
+          hit.t = r.t;
+          hit.geometry = rh.hit.geomID[j];
+          hit.primitive = rh.hit.primID[j];
+          hit.normal = r.normal_world;
+          hit.front_face = r.front_face;
+          hit.instance = hit.geometry == impl.sphere_geometry ? impl.scene.spheres[hit.primitive].instance_id
+                                                              : impl.scene.meshes[hit.geometry].instance_id;
+        }
+      }
+    });
+  });
+  impl_->check("intersecting ray packets");
+}
+
 void RayCaster::occluded(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const {
   if (blocked.size() != rays.size()) throw Error("ray caster: occluded needs one slot per ray");
   const Impl& impl = *impl_;

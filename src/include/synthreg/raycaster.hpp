@@ -90,6 +90,11 @@ class RayCaster {
 
   /// Closest hits of arbitrary rays (single-ray queries in parallel, results in input order).
   void intersect(std::span<const WorldRay> rays, std::span<WorldHit> hits) const;
+  /// The same hits as `intersect`, cast as 16-wide coherent packets of consecutive rays (order
+  /// the rays so that neighbours are close in origin and direction). Embree picks the primitive
+  /// by its packet traversal, which may differ from the single-ray path only for rays that
+  /// graze a shared edge; distances and normals are resolved the same way.
+  void intersect_coherent(std::span<const WorldRay> rays, std::span<WorldHit> hits) const;
   /// Whether anything lies on each ray between t_near and t_far.
   void occluded(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const;
 

@@ -15,6 +15,7 @@ enum class RngStream : std::uint32_t {
   kColorNoise = 4,
   kRig = 5,
   kProblems = 6,
+  kLidar = 7,  ///< scan models: range noise, dropout (noise_models/lidar.cpp)
 };
 
 [[nodiscard]] std::array<std::uint32_t, 4> philox4x32(std::array<std::uint32_t, 4> counter,

@@ -45,8 +45,16 @@ struct GenerateOptions {
   PinholeIntrinsics intrinsics;
   std::string camera = "kinect_v1";          ///< preset name, or "custom"
   RigSpec rig;
-  std::string sensor = "ideal";
+  std::string sensor = "ideal";               ///< an image model, or a scan model (vlp16, hdl64, tls: writes scan/)
   SensorParams sensor_params;
+  /// Cross-source scans (docs/dataset_format.md): a second scan model; the rig then has
+  /// 2 × rig.views stations, views 0..n-1 are `sensor` at the even ones, n..2n-1 this model at
+  /// the odd ones, and problems pair only views of different sensors. Empty = none.
+  std::string cross_sensor;
+  SensorParams cross_sensor_params;
+  /// Moving platform for spinning LiDARs, m/s: each station drives forward (sensor +x) at this
+  /// speed during its revolution, starting at the rig pose (docs/sensors/lidar.md). 0 = static.
+  double platform_speed = 0.0;
   RenderOptions render;
   ProblemSpec problems;
   std::uint64_t seed = 0;
@@ -68,6 +76,9 @@ struct GenerateSummary {
   double seconds_write = 0.0;  // encoding and writing files, the overlap of every pair, problems, manifest
   double seconds_total = 0.0;
   std::vector<std::string> warnings;
+  bool scan = false;               ///< a scan dataset (min/max_depth then hold the measured range)
+  std::size_t scan_points = 0;     ///< total returns over all scans
+  double scan_return_fraction = 0.0;  ///< returns / beams fired, over all scans
 };
 
 /// The bundled default scene (room.gltf): $SYNTHREG_SCENE_DIR, the build tree, then the install tree.
