@@ -24,3 +24,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regeval_main.cpp)
   synthreg_warnings(regeval)
   install(TARGETS regeval EXPORT synthregTargets)
 endif()
+
+# The point loops: sqrt never sees a negative argument, so errno handling only blocks SIMD.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/metrics_cloud.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")
+# GCC 12 reports -Wrestrict false positives for std::string operator+ chains at -O3 (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/report_csv.cpp ${CMAKE_CURRENT_SOURCE_DIR}/report_write.cpp
+                              PROPERTIES COMPILE_OPTIONS "-Wno-restrict")
+endif()

@@ -33,4 +33,32 @@ struct IterationRecord {
 void write_estimates_csv(const std::filesystem::path& path, const std::vector<Estimate>& estimates);
 void write_iterations_csv(const std::filesystem::path& path, const std::vector<IterationRecord>& iterations);
 
+/// A problem with a results file that could not be tied to one row (a bad header, a row
+/// without a readable id). `line` is 1-based, 0 for the whole file.
+struct ReadIssue {
+  std::size_t line = 0;
+  std::string message;
+};
+
+struct EstimatesFile {
+  /// One entry per data row with a readable id. A broken row (wrong column count, a field that
+  /// is not a finite number, an unknown status) is kept with status invalid_output and the
+  /// reason "line N: ...", never thrown.
+  std::vector<Estimate> rows;
+  std::vector<std::size_t> lines;  ///< rows[k] came from line lines[k]
+  std::vector<ReadIssue> issues;
+};
+
+/// Tolerant reader of estimates.csv: columns are found by the header's names (id, status,
+/// runtime_s, t00..t23 required; others such as reason are optional). Throws synthreg::Error
+/// only if the file cannot be opened.
+[[nodiscard]] EstimatesFile read_estimates_csv(const std::filesystem::path& path);
+
+struct IterationsFile {
+  std::vector<IterationRecord> rows;  ///< rows that parsed; the rest are issues
+  std::vector<ReadIssue> issues;
+};
+/// Tolerant reader of iterations.csv (id,iteration,rmse,fitness). Throws only if it cannot open.
+[[nodiscard]] IterationsFile read_iterations_csv(const std::filesystem::path& path);
+
 }  // namespace synthreg

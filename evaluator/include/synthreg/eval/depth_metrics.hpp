@@ -1,0 +1,34 @@
+#pragma once
+// Per-frame depth errors (docs/evaluation.md "Depth refinement"), monodepth2 / KITTI
+// conventions. Depth in metres, 0 or non-finite = no measurement.
+#include <vector>
+
+namespace synthreg::eval {
+
+struct DepthRange {
+  double min_m = 0.1;
+  double max_m = 100.0;
+};
+
+struct DepthErrors {
+  std::size_t pixels = 0;      ///< |M|: valid gt in range ∧ finite prediction > 0
+  std::size_t gt_pixels = 0;   ///< valid gt in range
+  double coverage = 0;         ///< |M| / gt_pixels
+  double abs_rel = 0;          ///< mean |d − g| / g
+  double sq_rel = 0;           ///< mean (d − g)² / g   (Eigen et al. / monodepth2)
+  double sq_rel_kitti = 0;     ///< mean (d − g)² / g²  (KITTI devkit "squared relative")
+  double rmse = 0, rmse_log = 0;
+  double silog = 0;            ///< sqrt(mean δ² − (mean δ)²), δ = ln d − ln g (not ×100)
+  double irmse = 0, imae = 0;  ///< on inverse depth, 1/m
+  double mae = 0;
+  double delta1 = 0, delta2 = 0, delta3 = 0;  ///< fraction with max(d/g, g/d) < 1.25^k (strict)
+};
+
+/// Errors of `pred` against `gt` (same size). All NaN except the counts when |M| = 0.
+[[nodiscard]] DepthErrors depth_errors(const std::vector<float>& pred, const std::vector<float>& gt, const DepthRange& range);
+
+/// Fraction of the pixels valid in both that `refined` brings closer to `gt` than `input` (strictly).
+[[nodiscard]] double fraction_improved(const std::vector<float>& refined, const std::vector<float>& input,
+                                       const std::vector<float>& gt, const DepthRange& range);
+
+}  // namespace synthreg::eval

@@ -1,0 +1,89 @@
+// regeval: scores the outputs of registration and depth-refinement methods against a
+// synthgen dataset's exact ground truth (DESIGN.md; docs/evaluation.md).
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+
+#include "synthreg/error.hpp"
+#include "synthreg/eval/evaluate.hpp"
+#include "synthreg/eval/report.hpp"
+#include "synthreg/eval/summary.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"regeval: score registration / depth-refinement results against a synthgen dataset's exact ground truth.\n"
+               "Reads results/<method>/ (estimates.csv, 3DMatch .log, Fontana *_result.txt, iterations.csv, trajectory.txt|.log,\n"
+               "trajectory_kitti.txt, depth/NNNNNN.png|exr, method.json) and writes results/report/ (per_problem.csv, summary.csv,\n"
+               "summary.json, summary.md, report.html; trajectory.csv, depth.csv when present). Prints the Markdown summary.\n"
+               "Metric definitions: docs/evaluation.md."};
+  app.set_version_flag("--version", std::string("regeval ") + SYNTHREG_VERSION);
+  app.get_formatter()->column_width(40);
+
+  synthreg::eval::EvalOptions opt;
+  synthreg::eval::SummaryOptions sopt;
+  std::string results, output, alignment = "umeyama", failed_as = "nan";
+  bool quiet = false, no_report = false;
+  app.add_option("results", results, "Results folder holding one sub-folder per method")->required();
+  app.add_option("--dataset", opt.dataset, "Dataset folder (default: each method's method.json names it)");
+  app.add_option("--method", opt.methods, "Score only these method folders (repeatable; a missing one is reported)");
+  app.add_option("-o,--output", output, "Report folder (default: <results>/report), written atomically");
+  app.add_option("--success-rte", opt.success_rte_m, "Success: rte_m below this, metres (strict)")->capture_default_str();
+  app.add_option("--success-rre", opt.success_rre_deg, "Success: rre_deg below this, degrees (strict)")->capture_default_str();
+  app.add_option("--recall-rmse", opt.recall_rmse_m, "Registration recall: exact RMSE below this, metres")->capture_default_str();
+  app.add_option("--ortho-tolerance", opt.ortho_tolerance, "Rotation defect |R^T R - I|_F accepted without repair")->capture_default_str();
+  app.add_option("--repair-limit", opt.repair_limit, "Larger defects up to this are re-orthonormalised (SVD) and flagged; above: invalid_output")
+      ->capture_default_str();
+  app.add_option("--max-points", opt.max_points, "Subsample the exact source points to at most this many (raster-order stride; 0 = all)")
+      ->capture_default_str();
+  app.add_option("--failed-as", failed_as, "Errors of failed/missing rows: nan (left out of error statistics) | initial (Fontana)")
+      ->check(CLI::IsMember({"nan", "initial"}))
+      ->capture_default_str();
+  app.add_option("--alignment", alignment, "Trajectory alignment before ATE: umeyama (SE(3)) | anchor (view 0)")
+      ->check(CLI::IsMember({"umeyama", "anchor"}))
+      ->capture_default_str();
+  app.add_option("--depth-min", opt.depth_range.min_m, "Depth metrics: exact depth range used, metres")->capture_default_str();
+  app.add_option("--depth-max", opt.depth_range.max_m, "... upper end")->capture_default_str();
+  app.add_option("--overlap-bin", sopt.overlap_bin, "Width of the overlap groups")->capture_default_str();
+  app.add_option("--rotation-bin", sopt.rotation_bin, "Width of the initial-rotation groups, degrees")->capture_default_str();
+  app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
+  app.add_flag("--no-report", no_report, "Do not write the report folder (stdout summary only)");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "regeval: " << e.what() << "\n" << app.help() << std::flush;
+    return 2;
+  }
+  if (!(opt.success_rte_m > 0) || !(opt.success_rre_deg > 0) || !(opt.recall_rmse_m > 0) || !(sopt.overlap_bin > 0) || !(sopt.rotation_bin > 0) ||
+      !(opt.repair_limit >= opt.ortho_tolerance) || !(opt.depth_range.max_m > opt.depth_range.min_m)) {
+    std::cerr << "regeval: thresholds and bin widths must be positive, --repair-limit >= --ortho-tolerance, --depth-max > --depth-min\n";
+    return 2;
+  }
+  opt.results = results;
+  opt.alignment = alignment == "anchor" ? synthreg::eval::Alignment::anchor : synthreg::eval::Alignment::umeyama_se3;
+  opt.failed_as_initial = failed_as == "initial";
+
+  try {
+    const synthreg::eval::Evaluation ev = synthreg::eval::evaluate(opt);
+    const std::vector<synthreg::eval::GroupSummary> summaries = synthreg::eval::summarise(ev, sopt);
+    const std::filesystem::path out = output.empty() ? std::filesystem::path(results) / "report" : std::filesystem::path(output);
+    if (!no_report) synthreg::eval::write_report(ev, summaries, out);
+    if (!quiet) {
+      for (const auto& i : ev.issues) std::fprintf(stderr, "regeval: warning: %s: %s: %s\n", i.method.c_str(), i.file.c_str(), i.message.c_str());
+      std::fputs(synthreg::eval::summary_markdown(ev, summaries).c_str(), stdout);
+      if (!no_report) std::printf("\nreport: %s\n", out.string().c_str());
+    }
+    return 0;
+  } catch (const synthreg::Error& e) {
+    std::fprintf(stderr, "regeval: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "regeval: error: %s\n", e.what());
+    return 1;
+  }
+}
