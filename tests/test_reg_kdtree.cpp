@@ -1,0 +1,135 @@
+// KdTree against brute force: nearest, k nearest and radius queries on random points with
+// planted duplicates, including the tie rule (equal distances go to the lower index).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+#include <vector>
+
+#include "synthreg/registration/kdtree.hpp"
+
+namespace synthreg::reg {
+namespace {
+
+std::vector<Vec3d> random_points(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<Vec3d> points(n);
+  for (Vec3d& p : points) p = Vec3d(u(rng), u(rng), u(rng));
+  // Duplicates and exact copies on a lattice, so ties really occur.
+  for (std::size_t i = 0; i + 7 < n; i += 7) points[i + 3] = points[i];
+  for (std::size_t i = 0; i < n / 10; ++i) points[i * 10] = Vec3d(0.25 * double(i % 3), 0.25 * double(i % 2), 0.0);
+  return points;
+}
+
+/// Brute-force (distance, index) order.
+std::vector<std::pair<double, std::size_t>> brute(const std::vector<Vec3d>& points, const Vec3d& q) {
+  std::vector<std::pair<double, std::size_t>> all;
+  for (std::size_t i = 0; i < points.size(); ++i) all.emplace_back((points[i] - q).squaredNorm(), i);
+  std::sort(all.begin(), all.end());
+  return all;
+}
+
+std::vector<Vec3d> queries(const std::vector<Vec3d>& points, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  std::vector<Vec3d> out;
+  for (int i = 0; i < 200; ++i) out.emplace_back(u(rng), u(rng), u(rng));
+  for (std::size_t i = 0; i < points.size(); i += 13) out.push_back(points[i]);  // queries on data points
+  out.emplace_back(0.125, 0.125, 0.0);  // equidistant from four lattice points
+  return out;
+}
+
+TEST(RegKdTree, NearestMatchesBruteForceIncludingTies) {
+  for (int leaf : {1, 4, 16}) {
+    const auto points = random_points(2000, 7);
+    const KdTree tree(points, leaf);
+    ASSERT_EQ(tree.size(), points.size());
+    for (const Vec3d& q : queries(points, 11)) {
+      const auto truth = brute(points, q);
+      std::size_t index = 0;
+      double d = -1.0;
+      ASSERT_TRUE(tree.nearest(q, index, d));
+      EXPECT_EQ(d, truth[0].first);
+      EXPECT_EQ(index, truth[0].second) << "leaf " << leaf;
+    }
+  }
+}
+
+TEST(RegKdTree, KnnMatchesBruteForce) {
+  const auto points = random_points(3000, 3);
+  const KdTree tree(points);
+  for (std::size_t k : {1u, 5u, 20u, 64u}) {
+    std::vector<std::size_t> idx(k);
+    std::vector<double> d(k);
+    for (const Vec3d& q : queries(points, 5)) {
+      const auto truth = brute(points, q);
+      ASSERT_EQ(tree.knn(q, k, idx.data(), d.data()), k);
+      for (std::size_t j = 0; j < k; ++j) {
+        EXPECT_EQ(d[j], truth[j].first);
+        EXPECT_EQ(idx[j], truth[j].second);
+      }
+    }
+  }
+  // More neighbours asked than points exist.
+  const std::vector<Vec3d> few = {Vec3d(0, 0, 0), Vec3d(1, 0, 0), Vec3d(0, 0, 0)};
+  const KdTree small(few);
+  std::size_t idx[5];
+  double d[5];
+  ASSERT_EQ(small.knn(Vec3d(0.1, 0, 0), 5, idx, d), 3u);
+  EXPECT_EQ(idx[0], 0u);
+  EXPECT_EQ(idx[1], 2u);
+  EXPECT_EQ(idx[2], 1u);
+}
+
+TEST(RegKdTree, RadiusMatchesBruteForceInclusive) {
+  const auto points = random_points(3000, 9);
+  const KdTree tree(points);
+  std::vector<std::size_t> idx;
+  std::vector<double> d;
+  for (double r : {0.05, 0.2, 0.5}) {
+    for (const Vec3d& q : queries(points, 13)) {
+      auto truth = brute(points, q);
+      truth.erase(std::remove_if(truth.begin(), truth.end(), [&](const auto& e) { return e.first > r * r; }),
+                  truth.end());
+      tree.radius(q, r * r, idx, d);
+      ASSERT_EQ(idx.size(), truth.size());
+      for (std::size_t j = 0; j < idx.size(); ++j) {
+        EXPECT_EQ(idx[j], truth[j].second);
+        EXPECT_EQ(d[j], truth[j].first);
+      }
+    }
+  }
+  // A point exactly on the sphere is included.
+  const std::vector<Vec3d> line = {Vec3d(0, 0, 0), Vec3d(0.5, 0, 0), Vec3d(1, 0, 0)};
+  const KdTree t(line);
+  t.radius(Vec3d(0, 0, 0), 0.25, idx, d);
+  EXPECT_EQ(idx.size(), 2u);
+}
+
+TEST(RegKdTree, EmptyTree) {
+  const std::vector<Vec3d> none;
+  const KdTree tree(none);
+  std::size_t i = 0;
+  double d = 0;
+  EXPECT_FALSE(tree.nearest(Vec3d::Zero(), i, d));
+  EXPECT_EQ(tree.knn(Vec3d::Zero(), 3, &i, &d), 0u);
+  std::vector<std::size_t> idx{1};
+  std::vector<double> dd{1.0};
+  tree.radius(Vec3d::Zero(), 1.0, idx, dd);
+  EXPECT_TRUE(idx.empty());
+}
+
+TEST(RegKdTree, MovedTreeStillAnswers) {
+  const auto points = random_points(500, 1);
+  KdTree a(points);
+  KdTree b(std::move(a));
+  std::size_t i = 0;
+  double d = 0;
+  ASSERT_TRUE(b.nearest(points[42], i, d));
+  EXPECT_EQ(d, 0.0);
+}
+
+}  // namespace
+}  // namespace synthreg::reg

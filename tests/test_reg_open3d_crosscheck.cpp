@@ -1,0 +1,148 @@
+// Our icp_p2p, icp_p2l, gicp and color_icp against Open3D's (python3-open3d 0.16, run through
+// tests/reg_open3d_crosscheck.py) on the same PLY clouds with the same parameters: converged
+// poses must agree within 0.01° and 0.1 mm. Two problems: the analytic corner scene and a
+// synthgen view pair of the room (different samplings, so the optimum is not the truth and the
+// agreement is not implied by both being right). Skipped when /usr/bin/python3 lacks open3d.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "synthreg/dataset.hpp"
+#include "synthreg/ply.hpp"
+#include "synthreg/registration/preprocess.hpp"
+#include "synthreg/registration/registration.hpp"
+#include "synthreg/registration/solver.hpp"
+#include "test_reg_shapes.hpp"
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace synthreg::reg {
+namespace {
+
+using namespace test_shapes;
+
+int run(const std::string& cmd) {
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+/// Writes `c` as PLY and reads it back, so our cloud is exactly what Open3D reads (float32).
+Cloud through_ply(const Cloud& c, const fs::path& path) {
+  PointCloud ply;
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ply.points.push_back(c.points[i].cast<float>());
+    ply.normals.push_back(c.normals[i].cast<float>());
+    const Vec3f col = c.colors[i] * 255.0f;
+    ply.colors.push_back({static_cast<std::uint8_t>(std::lround(col.x())), static_cast<std::uint8_t>(std::lround(col.y())),
+                          static_cast<std::uint8_t>(std::lround(col.z()))});
+  }
+  write_ply(path, ply);
+  const PointCloud back = read_ply(path);
+  Cloud out;
+  for (std::size_t i = 0; i < back.points.size(); ++i) {
+    out.points.push_back(back.points[i].cast<double>());
+    out.normals.push_back(back.normals[i].cast<double>());
+    out.colors.emplace_back(back.colors[i][0] / 255.0f, back.colors[i][1] / 255.0f, back.colors[i][2] / 255.0f);
+  }
+  covariances_from_normals(out, 1e-3);  // what Open3D's GICP does for clouds with normals
+  return out;
+}
+
+Cloud room_view(const Dataset& d, std::size_t view) {
+  const std::vector<float> depth = read_exact_depth(d, view);
+  const std::vector<std::uint8_t> rgb = read_color(d, view);
+  const PinholeIntrinsics& k = d.intrinsics;
+  Cloud c;
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v * k.width + u);
+      if (!(depth[i] > 0.0f)) continue;
+      c.points.push_back(double(depth[i]) * k.ray_z1(u, v));
+      c.colors.emplace_back(rgb[3 * i] / 255.0f, rgb[3 * i + 1] / 255.0f, rgb[3 * i + 2] / 255.0f);
+    }
+  Cloud s = voxel_downsample(c, 0.02);
+  estimate_normals(s, 20, Vec3d::Zero());
+  return s;
+}
+
+class RegOpen3d : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<test::TempDir>("rego3d");
+    have_open3d_ = run(std::string(SYNTHREG_PYTHON) + " -c 'import open3d' > /dev/null 2>&1") == 0;
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+
+  /// Our result and Open3D's for `method` from `T_guess`.
+  void compare(const std::string& tag, const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess,
+               const std::string& method, double max_dist) {
+    const fs::path sp = dir_->path() / (tag + "_source.ply"), tp = dir_->path() / (tag + "_target.ply");
+    const Cloud source = through_ply(source_in, sp), target = through_ply(target_in, tp);
+    const fs::path init = dir_->path() / (tag + "_init.txt"), out = dir_->path() / (tag + "_" + method + ".json");
+    {
+      std::ofstream f(init);
+      f.precision(17);
+      for (int r = 0; r < 4; ++r) f << T_guess(r, 0) << " " << T_guess(r, 1) << " " << T_guess(r, 2) << " " << T_guess(r, 3) << "\n";
+    }
+    const std::string cmd = std::string(SYNTHREG_PYTHON) + " " + SYNTHREG_SOURCE_DIR + "/tests/reg_open3d_crosscheck.py " +
+                            sp.string() + " " + tp.string() + " " + init.string() + " " + method + " " +
+                            std::to_string(max_dist) + " 200 " + out.string();
+    ASSERT_EQ(run(cmd), 0) << cmd;
+    std::ifstream in(out);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    Mat4d T_o3d;
+    for (int i = 0; i < 16; ++i) T_o3d(i / 4, i % 4) = j["T"][static_cast<std::size_t>(i)].get<double>();
+
+    char dist[32];
+    std::snprintf(dist, sizeof dist, "%.17g", max_dist);
+    const RegistrationResult ours =
+        make_registration(method, {{"max_correspondence_distance", dist}, {"max_iterations", "200"},
+                                   {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}})
+            ->align(source, target, T_guess);
+    ASSERT_EQ(ours.status, "ok") << ours.reason;
+    const auto [dr, dt] = pose_error(ours.T_target_source, T_o3d);
+    EXPECT_LT(dr, 0.01) << tag << " " << method;
+    EXPECT_LT(dt, 1e-4) << tag << " " << method;
+    std::printf("[ measured ] %s %s: ours vs Open3D %.2e deg, %.2e mm; fitness %.4f vs %.4f\n", tag.c_str(),
+                method.c_str(), dr, 1e3 * dt, ours.fitness, j["fitness"].get<double>());
+  }
+
+  static inline std::unique_ptr<test::TempDir> dir_;
+  static inline bool have_open3d_ = false;
+};
+
+TEST_F(RegOpen3d, AnalyticScene) {
+  if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
+  const Mat4d T_gt = pose(25.0, Vec3d(0.3, -1.0, 0.4), Vec3d(0.3, -0.2, 0.5));
+  const Cloud target = corner_scene(0.025);
+  const Cloud source = transformed(target, T_gt.inverse());
+  const Mat4d C = translation(centroid(target.points));
+  const Mat4d T_guess = C * pose(4.0, Vec3d(-1, 0.5, 1), Vec3d(0.03, -0.02, 0.03)) * C.inverse() * T_gt;
+  for (const char* m : {"icp_p2p", "icp_p2l", "gicp", "color_icp"}) compare("corner", source, target, T_guess, m, 0.2);
+}
+
+TEST_F(RegOpen3d, RoomViewPair) {
+  if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
+  const char* env = std::getenv("SYNTHREG_SYNTHGEN");
+  const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
+  const fs::path ds = dir_->path() / "room";
+  ASSERT_EQ(run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() +
+                " --views 12 --width 320 --height 240 --sensor ideal -q -o " + ds.string()),
+            0);
+  const Dataset d = open_dataset(ds);
+  const Cloud source = room_view(d, 0), target = room_view(d, 1);
+  const Mat4d T_gt = d.views[1].T_world_camera.inverse() * d.views[0].T_world_camera;
+  const Mat4d C = translation(centroid(target.points));
+  const Mat4d T_guess = C * pose(2.0, Vec3d(1, 2, 3), Vec3d(0.02, 0.0, -0.01)) * C.inverse() * T_gt;
+  for (const char* m : {"icp_p2p", "icp_p2l", "gicp", "color_icp"}) compare("room", source, target, T_guess, m, 0.05);
+}
+
+}  // namespace
+}  // namespace synthreg::reg
