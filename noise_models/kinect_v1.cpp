@@ -14,12 +14,11 @@
 #include "synthreg/error.hpp"
 #include "synthreg/params.hpp"
 #include "synthreg/rng.hpp"
+#include "synthreg/sensor_noise.hpp"
 
 namespace synthreg {
 
 namespace {
-
-constexpr double kHalfPi = std::numbers::pi / 2.0;
 
 /// Rec. 709 luminance of a linear RGB albedo: a stand-in for the IR reflectance at 830 nm.
 double luminance(const Vec3f& c) { return 0.2126 * c.x() + 0.7152 * c.y() + 0.0722 * c.z(); }
@@ -64,12 +63,26 @@ std::pair<double, double> normal_pair(const KeyedRng& rng, std::uint64_t index) 
   return {r * std::cos(a), r * std::sin(a)};
 }
 
+/// Where pixel (u, v)'s shadow ray goes in the ray array: 4x4 pixel blocks in raster order of
+/// blocks, raster order inside a block, so that each 16-ray packet of
+/// `RayCaster::occluded_coherent` is one block (coherent: one origin, neighbouring directions).
+/// The image is padded to whole blocks; padding slots carry no ray.
+struct ShadowSlots {
+  int blocks_x = 0, blocks_y = 0;
+  ShadowSlots(int w, int h) : blocks_x((w + 3) / 4), blocks_y((h + 3) / 4) {}
+  [[nodiscard]] std::size_t size() const { return 16 * static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y); }
+  [[nodiscard]] std::size_t operator()(int u, int v) const {
+    const auto block = static_cast<std::size_t>(v / 4) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(u / 4);
+    return 16 * block + static_cast<std::size_t>(4 * (v % 4) + u % 4);
+  }
+};
+
 /// Working buffers of one measure() call.
 struct Scratch {
   std::vector<float> theta;              ///< incidence angle, radians
   std::vector<std::uint8_t> measurable;  ///< steps 1a and 1b passed
-  std::vector<WorldRay> rays;            ///< shadow ray of each pixel
-  std::vector<std::uint8_t> blocked;     ///< its answer
+  std::vector<WorldRay> rays;            ///< shadow ray of each pixel, in 4x4 block order (ShadowSlots)
+  std::vector<std::uint8_t> blocked;     ///< its answer, same order
   Frame rgb;                             ///< the colour camera's render
 };
 
@@ -120,16 +133,9 @@ nlohmann::json KinectV1Sensor::parameters() const {
           {"quantisation", "z = fx*baseline/(round(subpixel*fx*baseline/z)/subpixel)"}};
 }
 
-double KinectV1Sensor::sigma_axial(double z, double theta) {
-  // Nguyen, Izadi, Lovell 2012, axial model (the form valid over the full angle range).
-  const double g = theta / (kHalfPi - theta);
-  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 / std::sqrt(z) * g * g;
-}
+double KinectV1Sensor::sigma_axial(double z, double theta) { return kinect_v1_sigma_axial(z, theta); }
 
-double KinectV1Sensor::sigma_lateral_px(double theta) {
-  // Nguyen, Izadi, Lovell 2012, lateral model in pixels.
-  return 0.8 + 0.035 * theta / (kHalfPi - theta);
-}
+double KinectV1Sensor::sigma_lateral_px(double theta) { return kinect_v1_sigma_lateral_px(theta); }
 
 Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& context) const {
   const PinholeIntrinsics& k = context.intrinsics;
@@ -153,26 +159,29 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   std::vector<std::uint8_t>& measurable = scratch.measurable;
   std::vector<WorldRay>& rays = scratch.rays;
   std::vector<std::uint8_t>& blocked = scratch.blocked;
+  const ShadowSlots slot(w, h);
   theta.resize(n);
   measurable.resize(n);
-  rays.resize(n);
-  blocked.resize(n);
+  rays.resize(slot.size());
+  blocked.resize(slot.size());
 
   // Step 1a: what the IR camera can decode from the exact surface alone: a hit, bright
   // enough, not beyond the grazing limit. θ is kept for the noise models.
   // Step 1b, its rays: projector shadow (BlenSor kinect.py, render_kinect): the pattern reaches
   // P only if nothing lies between the projector centre O and P: the ray O + t (P - O),
-  // t in [0, 1 - eps]. One ray slot per pixel; a zero direction marks "no ray" (the caster
-  // skips it and reports it unblocked).
+  // t in [0, 1 - eps]. One ray slot per pixel (and per padding pixel of the last block row and
+  // column); a zero direction marks "no ray" (the caster skips it and reports it unblocked).
   const Mat3d R_world_camera = context.T_world_camera.topLeftCorner<3, 3>();
   const Vec3d t_world_camera = context.T_world_camera.topRightCorner<3, 1>();
   const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
-  for_rows(threads, h, [&](int v) {
-    for (int u = 0; u < w; ++u) {
+  for_rows(threads, 4 * slot.blocks_y, [&](int v) {
+    for (int u = 0; u < 4 * slot.blocks_x; ++u) {
+      WorldRay& ray = rays[slot(u, v)];
+      ray = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
+      if (u >= w || v >= h) continue;
       const std::size_t i = exact.index(u, v);
       theta[i] = 0.f;
       measurable[i] = 0;
-      rays[i] = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
       if (!(exact.depth[i] > 0.f)) continue;
       const Vec3d ray_z1 = k.ray_z1(u, v);
       const double cos_theta = std::min(1.0, std::abs(ray_z1.normalized().dot(exact.normal[i].cast<double>())));
@@ -180,12 +189,17 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
       if (theta[i] > max_theta || luminance(exact.albedo[i]) < min_albedo_) continue;
       measurable[i] = 1;
       const Vec3d p_world = R_world_camera * (static_cast<double>(exact.depth[i]) * ray_z1) + t_world_camera;
-      rays[i] = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
+      ray = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
     }
   });
-  // Step 1b: all shadow rays in one batch.
-  context.caster.occluded(rays, blocked);
-  for (std::size_t i = 0; i < n; ++i) measurable[i] = static_cast<std::uint8_t>(measurable[i] & (blocked[i] ^ 1u));
+  // Step 1b: all shadow rays in one batch, as coherent packets of one 4x4 block each.
+  context.caster.occluded_coherent(rays, blocked);
+  for_rows(threads, h, [&](int v) {
+    for (int u = 0; u < w; ++u) {
+      const std::size_t i = exact.index(u, v);
+      measurable[i] = static_cast<std::uint8_t>(measurable[i] & (blocked[slot(u, v)] ^ 1u));
+    }
+  });
 
   // Steps 2-5 per pixel.
   const KeyedRng lateral_rng(context.seed, context.view, RngStream::kLateralNoise);
@@ -194,71 +208,73 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   Measurement m;
   m.depth.assign(n, 0.f);
   m.valid.assign(n, 0);
-  for_rows(threads, h, [&](int v) {
-    for (int u = 0; u < w; ++u) {
-      const std::size_t i = exact.index(u, v);
-      if (!measurable[i]) continue;
-      const double th = theta[i];
-      // Step 2: lateral noise as a jittered lookup of the exact depth image (as Barron & Malik /
-      // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) from Nguyen 2012).
-      const double s_lat = lateral_scale_ * sigma_lateral_px(th);
-      const auto [n_u, n_v] = normal_pair(lateral_rng, i);
-      const double us = std::clamp(u + s_lat * n_u, 0.0, static_cast<double>(w - 1));
-      const double vs = std::clamp(v + s_lat * n_v, 0.0, static_cast<double>(h - 1));
-      const int u0 = std::min(static_cast<int>(us), w - 1), v0 = std::min(static_cast<int>(vs), h - 1);
-      const int u1 = std::min(u0 + 1, w - 1), v1 = std::min(v0 + 1, h - 1);
-      const std::size_t q[4] = {exact.index(u0, v0), exact.index(u1, v0), exact.index(u0, v1), exact.index(u1, v1)};
-      double z = 0.0;
-      if (measurable[q[0]] && measurable[q[1]] && measurable[q[2]] && measurable[q[3]]) {
-        const double z_lo = std::min({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
-        const double z_hi = std::max({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
-        if (z_hi - z_lo <= edge_threshold_ * z_lo) {
-          // Inverse depth is affine in (u, v) on a plane, so this is exact on planar patches.
-          const double a = us - u0, b = vs - v0;
-          const double inv = (1 - b) * ((1 - a) / exact.depth[q[0]] + a / exact.depth[q[1]]) +
-                             b * ((1 - a) / exact.depth[q[2]] + a / exact.depth[q[3]]);
-          z = 1.0 / inv;
-        }
-      }
-      if (z == 0.0) {
-        // Across a depth edge or next to an unmeasurable pixel: nearest pixel, never a blend.
-        const std::size_t j = exact.index(static_cast<int>(std::lround(us)), static_cast<int>(std::lround(vs)));
-        if (!measurable[j]) continue;
-        z = exact.depth[j];
-      }
-      // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
-      z += axial_scale_ * sigma_axial(z, th) * axial_rng.normal(i);
-      if (!(z > 0.0)) continue;
-      // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps).
-      const double d_q = std::round(subpixel_ * fb / z) / subpixel_;
-      if (!(d_q > 0.0)) continue;
-      const double z_out = fb / d_q;
-      // Step 5: working range.
-      if (z_out < min_depth_ || z_out > max_depth_) continue;
-      m.depth[i] = static_cast<float>(z_out);
-      m.valid[i] = 1;
-    }
-  });
 
-  // Colour.
-  if (color_from_ir_ != 0) {
-    m.color = exact.color;
-    return m;
-  }
-  // The colour camera: same intrinsics and orientation, offset rgb_offset_x along IR +x.
-  Mat4d T_ir_rgb = Mat4d::Identity();
-  T_ir_rgb(0, 3) = rgb_offset_x_;
-  const RenderOptions& options = context.render;  // the IR frame's shading, so colours agree
+  // Colour camera: same intrinsics and orientation, offset rgb_offset_x along IR +x, rendered
+  // first so that the registration below runs in the same pass as the depth steps.
+  const bool offset_colour = color_from_ir_ == 0;
   Frame& rgb = scratch.rgb;
-  context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
-  // Registration as the Kinect driver does it: each depth point is reprojected into the colour
-  // camera and takes the colour found there (no visibility test, so a point hidden from the
-  // colour camera takes the occluder's colour, as on the device). Pixels without a measurement
-  // use the exact surface so that the colour image stays complete.
-  m.color.assign(n, Vec3f::Zero());
+  if (offset_colour) {
+    Mat4d T_ir_rgb = Mat4d::Identity();
+    T_ir_rgb(0, 3) = rgb_offset_x_;
+    // The IR frame's shading, so colours agree; only the colour buffer is needed.
+    RenderOptions options = context.render;
+    options.buffers = RenderBuffers::kColor;
+    context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
+    m.color.assign(n, Vec3f::Zero());
+  } else {
+    m.color = exact.color;  // color_from_ir=1: the exact colour of the IR centre
+  }
   for_rows(threads, h, [&](int v) {
     for (int u = 0; u < w; ++u) {
       const std::size_t i = exact.index(u, v);
+      // Steps 2-5: writes m.depth[i] and m.valid[i] when the pixel is measured.
+      [&] {
+        if (!measurable[i]) return;
+        const double th = theta[i];
+        // Step 2: lateral noise as a jittered lookup of the exact depth image (as Barron & Malik /
+        // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) from Nguyen 2012).
+        const double s_lat = lateral_scale_ * sigma_lateral_px(th);
+        const auto [n_u, n_v] = normal_pair(lateral_rng, i);
+        const double us = std::clamp(u + s_lat * n_u, 0.0, static_cast<double>(w - 1));
+        const double vs = std::clamp(v + s_lat * n_v, 0.0, static_cast<double>(h - 1));
+        const int u0 = std::min(static_cast<int>(us), w - 1), v0 = std::min(static_cast<int>(vs), h - 1);
+        const int u1 = std::min(u0 + 1, w - 1), v1 = std::min(v0 + 1, h - 1);
+        const std::size_t q[4] = {exact.index(u0, v0), exact.index(u1, v0), exact.index(u0, v1), exact.index(u1, v1)};
+        double z = 0.0;
+        if (measurable[q[0]] && measurable[q[1]] && measurable[q[2]] && measurable[q[3]]) {
+          const double z_lo = std::min({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
+          const double z_hi = std::max({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
+          if (z_hi - z_lo <= edge_threshold_ * z_lo) {
+            // Inverse depth is affine in (u, v) on a plane, so this is exact on planar patches.
+            const double a = us - u0, b = vs - v0;
+            const double inv = (1 - b) * ((1 - a) / exact.depth[q[0]] + a / exact.depth[q[1]]) +
+                               b * ((1 - a) / exact.depth[q[2]] + a / exact.depth[q[3]]);
+            z = 1.0 / inv;
+          }
+        }
+        if (z == 0.0) {
+          // Across a depth edge or next to an unmeasurable pixel: nearest pixel, never a blend.
+          const std::size_t j = exact.index(static_cast<int>(std::lround(us)), static_cast<int>(std::lround(vs)));
+          if (!measurable[j]) return;
+          z = exact.depth[j];
+        }
+        // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
+        z += axial_scale_ * sigma_axial(z, th) * axial_rng.normal(i);
+        if (!(z > 0.0)) return;
+        // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps).
+        const double d_q = std::round(subpixel_ * fb / z) / subpixel_;
+        if (!(d_q > 0.0)) return;
+        const double z_out = fb / d_q;
+        // Step 5: working range.
+        if (z_out < min_depth_ || z_out > max_depth_) return;
+        m.depth[i] = static_cast<float>(z_out);
+        m.valid[i] = 1;
+      }();
+      if (!offset_colour) continue;
+      // Registration as the Kinect driver does it: each depth point is reprojected into the
+      // colour camera and takes the colour found there (no visibility test, so a point hidden
+      // from the colour camera takes the occluder's colour, as on the device). Pixels without a
+      // measurement use the exact surface so that the colour image stays complete.
       const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
       if (!(z > 0.0)) continue;
       const Vec3d p_rgb = z * k.ray_z1(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0);

@@ -17,6 +17,7 @@
 #include "synthreg/error.hpp"
 #include "synthreg/params.hpp"
 #include "synthreg/rng.hpp"
+#include "synthreg/sensor_noise.hpp"
 
 namespace synthreg {
 namespace {
@@ -86,6 +87,112 @@ double sub_ray_albedo(const Frame& frame, const Scene& scene, int u, int v, cons
   return (double(base.x()) + double(base.y()) + double(base.z())) / 3.0;
 }
 
+/// One-bounce multipath: P2 counts as lit when |P2 − C| matches the exact range at P2's pixel
+/// within this fraction (the illuminator is taken to light what the camera sees).
+constexpr double kLitTolerance = 0.02;
+
+/// One pixel's one-bounce (camera → P2 → P1 → camera) returns, in the units of the direct
+/// amplitude (1/m²): Σ_k A_k e^{jω_f ℓ_k} per frequency, Σ A_k and Σ A_k ℓ_k, with ℓ_k half the
+/// path length (the range the phase of that path corresponds to).
+struct IndirectReturn {
+  std::array<double, 3> re{}, im{};
+  double sum_a = 0.0;
+  double sum_a_range = 0.0;
+};
+
+/// Orthonormal b1, b2 completing unit n (Duff et al. 2017, "Building an orthonormal basis,
+/// revisited", JCGT 6(1)).
+void orthonormal_basis(const Vec3d& n, Vec3d& b1, Vec3d& b2) {
+  const double sign = std::copysign(1.0, n.z());
+  const double a = -1.0 / (sign + n.z());
+  const double b = n.x() * n.y() * a;
+  b1 = Vec3d(1.0 + sign * n.x() * n.x() * a, sign * b, -sign * n.x());
+  b2 = Vec3d(b, sign + n.y() * n.y() * a, -n.y());
+}
+
+/// The one-bounce returns of every pixel (docs/sensors/tof.md, "Multipath"). From the exact
+/// surface point P1 of the pixel centre (normal n1, IR albedo ρ1, range r1), `samples`
+/// cosine-weighted directions, stratified in sin²θ, random in azimuth (KeyedRng kDepthNoise,
+/// blocks 0..samples−1 of the pixel index; the depth noise draws from block 0x8000). A direction
+/// that hits P2 (normal n2 facing P1) lit by the camera's illuminator at distance d2 adds
+///   A_k = scale · ρ1 · ρ2 · cos θ2,src / d2² / samples,  ℓ_k = (r1 + |P1P2| + d2) / 2,
+/// the Monte Carlo estimate (pdf cos θ1 / π) of ρ1 ∫ ρ2 cos θ1 cos θ2 cos θ2,src /
+/// (π |P1P2|² d2²) dA2. ρ2 is the exact frame's albedo at P2's pixel; P2 is lit when it is in
+/// the image and not hidden there (kLitTolerance).
+template <class Parallel>
+std::vector<IndirectReturn> one_bounce(const Frame& exact, const SensorContext& context, int samples, double scale,
+                                       const std::array<double, 3>& omega, std::size_t freq_count, const Parallel& parallel) {
+  const PinholeIntrinsics& K = context.intrinsics;
+  const Mat3d R = context.T_world_camera.block<3, 3>(0, 0);
+  const Vec3d camera = context.T_world_camera.block<3, 1>(0, 3);
+  const KeyedRng rng(context.seed, context.view, RngStream::kDepthNoise);
+  const auto per_pixel = static_cast<std::size_t>(samples);
+  std::vector<IndirectReturn> out(exact.size());
+  std::vector<std::uint32_t> pixels;
+  for (std::size_t i = 0; i < exact.size(); ++i)
+    if (exact.geometry[i] != kNoHit && exact.range[i] > 0 && ir_albedo(exact.albedo[i]) > 0)
+      pixels.push_back(static_cast<std::uint32_t>(i));
+  const auto width = static_cast<std::uint32_t>(exact.width);
+  const std::size_t chunk = std::max<std::size_t>(1, (std::size_t{1} << 18) / per_pixel);  // 2^18 rays per batch
+  std::vector<WorldRay> rays;
+  std::vector<WorldHit> hits;
+  for (std::size_t first = 0; first < pixels.size(); first += chunk) {
+    const std::size_t count = std::min(chunk, pixels.size() - first);
+    rays.resize(count * per_pixel);
+    hits.resize(count * per_pixel);
+    parallel(count, 64, [&](std::size_t j) {
+      const std::uint32_t i = pixels[first + j];
+      const Vec3d p1 = camera + R * (double(exact.depth[i]) * K.ray_z1(static_cast<int>(i % width), static_cast<int>(i / width)));
+      const Vec3d n1 = (R * exact.normal[i].cast<double>()).normalized();
+      Vec3d b1, b2;
+      orthonormal_basis(n1, b1, b2);
+      const double t_near = 1e-4 * double(exact.range[i]);  // clear of P1's own surface
+      for (std::size_t s = 0; s < per_pixel; ++s) {
+        const auto k = static_cast<std::uint32_t>(2 * s);
+        const double sin2 = (double(s) + rng.uniform(i, k)) / double(per_pixel);
+        const double phi = 2.0 * std::numbers::pi * rng.uniform(i, k + 1);
+        const double sin_t = std::sqrt(sin2), cos_t = std::sqrt(std::max(0.0, 1.0 - sin2));
+        const Vec3d direction = sin_t * std::cos(phi) * b1 + sin_t * std::sin(phi) * b2 + cos_t * n1;
+        rays[j * per_pixel + s] = WorldRay{p1, direction, t_near, std::numeric_limits<double>::infinity()};
+      }
+    });
+    context.caster.intersect(std::span<const WorldRay>(rays.data(), rays.size()), std::span<WorldHit>(hits.data(), hits.size()));
+    parallel(count, 64, [&](std::size_t j) {
+      const std::uint32_t i = pixels[first + j];
+      const double r1 = exact.range[i];
+      const double rho1 = ir_albedo(exact.albedo[i]);
+      IndirectReturn& ret = out[i];
+      for (std::size_t s = j * per_pixel; s < (j + 1) * per_pixel; ++s) {
+        const WorldHit& hit = hits[s];
+        if (!hit.hit() || !(hit.t > 0)) continue;
+        const Vec3d p2 = rays[s].origin + hit.t * rays[s].direction;  // unit direction: t in metres
+        const Vec3d to_camera = camera - p2;
+        const double d2 = to_camera.norm();
+        if (!(d2 > 0)) continue;
+        const double cos_src = hit.normal.dot(to_camera) / (hit.normal.norm() * d2);
+        if (!(cos_src > 0)) continue;  // the illuminator is behind P2's surface as P1 sees it
+        const Vec3d p_camera = R.transpose() * (p2 - camera);
+        if (!(p_camera.z() > 0)) continue;
+        const Vec2d px = K.project(p_camera);
+        const long pu = std::lround(px.x()), pv = std::lround(px.y());
+        if (pu < 0 || pv < 0 || pu >= exact.width || pv >= exact.height) continue;
+        const std::size_t q = exact.index(static_cast<int>(pu), static_cast<int>(pv));
+        if (exact.geometry[q] == kNoHit || std::abs(double(exact.range[q]) - d2) > kLitTolerance * d2) continue;
+        const double a = scale * rho1 * ir_albedo(exact.albedo[q]) * cos_src / (d2 * d2) / double(per_pixel);
+        if (!(a > 0)) continue;
+        const double half_path = 0.5 * (r1 + hit.t + d2);
+        ret.sum_a += a;
+        ret.sum_a_range += a * half_path;
+        for (std::size_t f = 0; f < freq_count; ++f) {
+          ret.re[f] += a * std::cos(omega[f] * half_path);
+          ret.im[f] += a * std::sin(omega[f] * half_path);
+        }
+      }
+    });
+  }
+  return out;
+}
+
 }  // namespace
 
 /// One pixel's return after mixing its footprint.
@@ -118,6 +225,9 @@ TofSensor::TofSensor(const SensorParams& params) {
   reader.read("reference_albedo", reference_albedo_);
   reader.read("min_amplitude", min_amplitude_);
   reader.read("max_amplitude", max_amplitude_);
+  reader.read("multipath", multipath_);
+  reader.read("multipath_samples", multipath_samples_);
+  reader.read("multipath_scale", multipath_scale_);
   reader.finish();
 
   if (supersample_ < 1 || supersample_ > 16 || supersample_ != std::floor(supersample_))
@@ -128,6 +238,10 @@ TofSensor::TofSensor(const SensorParams& params) {
   if (!(reference_albedo_ > 0)) throw Error("sensor 'tof': reference_albedo must be > 0");
   if (min_amplitude_ < 0 || max_amplitude_ <= min_amplitude_)
     throw Error("sensor 'tof': need 0 <= min_amplitude < max_amplitude");
+  if (multipath_ != 0 && multipath_ != 1) throw Error("sensor 'tof': multipath must be 0 or 1");
+  if (multipath_samples_ < 1 || multipath_samples_ > 256 || multipath_samples_ != std::floor(multipath_samples_))
+    throw Error("sensor 'tof': multipath_samples must be an integer in [1, 256]");
+  if (!(multipath_scale_ >= 0) || !std::isfinite(multipath_scale_)) throw Error("sensor 'tof': multipath_scale must be finite and >= 0");
 
   std::array<double, 3> active{};
   frequency_count_ = 0;
@@ -164,18 +278,16 @@ nlohmann::json TofSensor::parameters() const {
           {"reference_albedo", reference_albedo_},
           {"min_amplitude", min_amplitude_},
           {"max_amplitude", max_amplitude_},
+          {"multipath", multipath_},
+          {"multipath_samples", multipath_samples_},
+          {"multipath_scale", multipath_scale_},
           {"unambiguous_range", unambiguous_range_},
           {"sigma",
            "Fankhauser 2015 sigma_z(z,theta) * sqrt(A_ref/A), A = albedo*cos(theta)/r^2, "
            "A_ref = reference_albedo*cos(theta)/r^2; axial, independent per pixel"}};
 }
 
-double TofSensor::fankhauser_sigma(double z, double theta) {
-  // Fankhauser et al., ICAR 2015: σ_z[mm] = 1.5 − 0.5·z + 0.3·z² + 0.1·z^{3/2}·θ²/(π/2 − θ)².
-  const double t = std::min(theta, std::numbers::pi / 2 - 1e-6);
-  const double grazing = t * t / ((std::numbers::pi / 2 - t) * (std::numbers::pi / 2 - t));
-  return 1e-3 * (1.5 - 0.5 * z + 0.3 * z * z + 0.1 * std::pow(z, 1.5) * grazing);
-}
+double TofSensor::fankhauser_sigma(double z, double theta) { return tof_fankhauser_sigma(z, theta); }
 
 double TofSensor::sigma(double z, double range, double theta, double amplitude) const {
   // Shot-noise law of AMCW ranging (Lange & Seitz 2001, background-free limit): σ ∝ 1/sqrt(A).
@@ -258,6 +370,25 @@ Measurement TofSensor::measure(const Frame& exact, const SensorContext& context)
   std::array<double, 3> omega{};  // phase per metre of range: 4π f / c
   for (std::size_t k = 0; k < freq_count; ++k) omega[k] = 4.0 * std::numbers::pi * freq_hz_[k] / kSpeedOfLight;
 
+  // Wrapped range per frequency of the phasor sums (re, im) / norm; returns the smallest amplitude.
+  const auto demodulate = [&](const std::array<double, 3>& re, const std::array<double, 3>& im, double norm,
+                              std::array<double, 3>& wrapped) {
+    double amplitude = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < freq_count; ++k) {
+      amplitude = std::min(amplitude, std::hypot(re[k], im[k]) / norm);
+      double phase = std::atan2(im[k], re[k]);
+      if (phase < 0) phase += 2.0 * std::numbers::pi;
+      wrapped[k] = phase / omega[k];
+      if (wrapped[k] >= wrap_length_[k]) wrapped[k] = 0.0;
+    }
+    return amplitude;
+  };
+
+  // 1b. Optional one-bounce multipath of every pixel, mixed in below before unwrapping.
+  const std::vector<IndirectReturn> indirect =
+      multipath_ != 0 ? one_bounce(exact, context, static_cast<int>(multipath_samples_), multipath_scale_, omega, freq_count, parallel)
+                      : std::vector<IndirectReturn>{};
+
   // 2. Mixed pixels in chunks (bounded memory): stratified sub-rays at the fixed offsets
   //    (a + 1/2)/N − 1/2, one intersect batch per chunk, then the phasor sum of each footprint
   //    (Keller & Kolb 2009). The ray and hit buffers are reused across chunks and calls on this
@@ -311,20 +442,24 @@ Measurement TofSensor::measure(const Frame& exact, const SensorContext& context)
         }
       }
       if (!(sum_a > 0)) return;
+      // Multipath (step 1b), estimated from the pixel centre for the whole footprint.
+      double indirect_a = 0.0, indirect_ar = 0.0;
+      if (!indirect.empty()) {
+        const IndirectReturn& ind = indirect[mixed[first + j]];
+        for (std::size_t k = 0; k < freq_count; ++k) {
+          re[k] += double(sub_count) * ind.re[k];
+          im[k] += double(sub_count) * ind.im[k];
+        }
+        indirect_a = double(sub_count) * ind.sum_a;
+        indirect_ar = double(sub_count) * ind.sum_a_range;
+      }
       Return& ret = mixed_returns[first + j];
       std::array<double, 3> wrapped{};
-      ret.amplitude = std::numeric_limits<double>::infinity();
-      for (std::size_t k = 0; k < freq_count; ++k) {
-        ret.amplitude = std::min(ret.amplitude, std::hypot(re[k], im[k]) / double(sub_count));
-        double phase = std::atan2(im[k], re[k]);
-        if (phase < 0) phase += 2.0 * std::numbers::pi;
-        wrapped[k] = phase / omega[k];
-        if (wrapped[k] >= wrap_length_[k]) wrapped[k] = 0.0;
-      }
+      ret.amplitude = demodulate(re, im, double(sub_count), wrapped);
       ret.range = unwrap(wrapped);
-      ret.intensity = sum_a / double(sub_count);
+      ret.intensity = (sum_a + indirect_a) / double(sub_count);
       ret.cos_theta = sum_a_cos / sum_a;
-      ret.true_range = sum_a_r / sum_a;
+      ret.true_range = (sum_a_r + indirect_ar) / (sum_a + indirect_a);
       mixed_signal[first + j] = 1;
     });
   }
@@ -357,6 +492,18 @@ Measurement TofSensor::measure(const Frame& exact, const SensorContext& context)
         ret.amplitude = ret.intensity = a;
         ret.cos_theta = cos_theta;
         ret.true_range = r;
+        if (!indirect.empty() && indirect[i].sum_a > 0) {  // multipath: direct + one-bounce phasors
+          const IndirectReturn& ind = indirect[i];
+          std::array<double, 3> re{}, im{}, wrapped{};
+          for (std::size_t k = 0; k < freq_count; ++k) {
+            re[k] = a * std::cos(omega[k] * r) + ind.re[k];
+            im[k] = a * std::sin(omega[k] * r) + ind.im[k];
+          }
+          ret.amplitude = demodulate(re, im, 1.0, wrapped);
+          ret.range = unwrap(wrapped);
+          ret.intensity = a + ind.sum_a;
+          ret.true_range = (a * r + ind.sum_a_range) / (a + ind.sum_a);
+        }
       }
       if (!(ret.amplitude > 0) || ret.amplitude < min_amplitude_) continue;  // amplitude dropout (libfreenect2 ab_threshold)
       if (ret.intensity > max_amplitude_) continue;                          // IR saturation

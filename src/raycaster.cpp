@@ -52,6 +52,14 @@ struct Resolved {
   double b1 = 0.0, b2 = 0.0;            // barycentrics of vertices 1 and 2
 };
 
+// The camera-independent part of a pixel: what the surface point is and how it looks.
+struct SurfaceShade {
+  std::uint16_t instance = 0;
+  Eigen::Vector2f uv{0.f, 0.f};
+  Vec3f albedo = Vec3f::Zero();
+  Vec3f color = Vec3f::Zero();
+};
+
 }  // namespace
 
 struct RayCaster::Impl {
@@ -76,6 +84,8 @@ struct RayCaster::Impl {
 
   void build();
   [[nodiscard]] Resolved resolve(const Vec3d& o, const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float t_embree) const;
+  [[nodiscard]] SurfaceShade shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
+                                           const RenderOptions& options) const;
   void shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len, const Mat3d& R_camera_world,
                    std::uint32_t geom, std::uint32_t prim, float t_embree, const RenderOptions& options) const;
 
@@ -194,31 +204,19 @@ Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t 
   return r;
 }
 
-void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len,
-                                  const Mat3d& R_camera_world, std::uint32_t geom, std::uint32_t prim, float t_embree,
-                                  const RenderOptions& options) const {
-  const Resolved r = resolve(o, d, geom, prim, t_embree);
-  if (!(r.t > 0.0) || !std::isfinite(r.t)) {  // degenerate hit at the camera centre: no surface
-    frame.clear_pixel(i);
-    return;
-  }
-  frame.depth[i] = static_cast<float>(r.t);  // d has camera-frame z = 1, so t is the z-depth
-  frame.range[i] = static_cast<float>(r.t * dir_len);
-  frame.normal[i] = (R_camera_world * r.normal_world).normalized().cast<float>();
-  frame.shading_normal[i] = (R_camera_world * r.shading_world).normalized().cast<float>();
-  frame.geometry[i] = geom;
-  frame.primitive[i] = prim;
-
+SurfaceShade RayCaster::Impl::shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
+                                            const RenderOptions& options) const {
+  SurfaceShade out;
   Vec4f base(1.f, 1.f, 1.f, 1.f);
   Eigen::Vector2f uv(0.f, 0.f);
   int material = -1;
   if (geom == sphere_geometry) {
     const Sphere& s = scene.spheres[prim];
-    frame.instance[i] = s.instance_id;
+    out.instance = s.instance_id;
     material = s.material;
   } else {
     const Mesh& mesh = scene.meshes[geom];
-    frame.instance[i] = mesh.instance_id;
+    out.instance = mesh.instance_id;
     material = mesh.material;
     const std::uint32_t i0 = mesh.indices[3 * prim], i1 = mesh.indices[3 * prim + 1], i2 = mesh.indices[3 * prim + 2];
     const auto b1 = static_cast<float>(r.b1), b2 = static_cast<float>(r.b2), b0 = 1.f - b1 - b2;
@@ -233,18 +231,46 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
     if (mat.base_color_texture >= 0)
       base = base.cwiseProduct(sample_texture(scene.textures[static_cast<std::size_t>(mat.base_color_texture)], uv));
   }
-  frame.uv[i] = uv;
+  out.uv = uv;
   const Vec3f albedo = base.head<3>().cwiseMax(0.f);
-  frame.albedo[i] = albedo;
+  out.albedo = albedo;
   if (options.shading == Shading::kAlbedo) {
-    frame.color[i] = albedo;
+    out.color = albedo;
   } else {
     const Vec3f n = r.shading_world.cast<float>();
     const LambertLights& l = options.lights;
     const float light = l.ambient + l.key_intensity * std::max(0.f, n.dot(l.key_direction.normalized())) +
                         l.fill_intensity * std::max(0.f, n.dot(l.fill_direction.normalized()));
-    frame.color[i] = albedo * light;
+    out.color = albedo * light;
   }
+  return out;
+}
+
+void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len,
+                                  const Mat3d& R_camera_world, std::uint32_t geom, std::uint32_t prim, float t_embree,
+                                  const RenderOptions& options) const {
+  const Resolved r = resolve(o, d, geom, prim, t_embree);
+  const bool color_only = options.buffers == RenderBuffers::kColor;
+  if (!(r.t > 0.0) || !std::isfinite(r.t)) {  // degenerate hit at the camera centre: no surface
+    if (color_only) frame.color[i].setZero();
+    else frame.clear_pixel(i);
+    return;
+  }
+  if (color_only) {
+    frame.color[i] = shade_surface(r, geom, prim, options).color;
+    return;
+  }
+  frame.depth[i] = static_cast<float>(r.t);  // d has camera-frame z = 1, so t is the z-depth
+  frame.range[i] = static_cast<float>(r.t * dir_len);
+  frame.normal[i] = (R_camera_world * r.normal_world).normalized().cast<float>();
+  frame.shading_normal[i] = (R_camera_world * r.shading_world).normalized().cast<float>();
+  frame.geometry[i] = geom;
+  frame.primitive[i] = prim;
+  const SurfaceShade surface = shade_surface(r, geom, prim, options);
+  frame.instance[i] = surface.instance;
+  frame.uv[i] = surface.uv;
+  frame.albedo[i] = surface.albedo;
+  frame.color[i] = surface.color;
 }
 
 void Frame::resize(int w, int h) {
@@ -362,6 +388,10 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
   frame.resize(k.width, k.height);
   const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
   const Impl& impl = *impl_;
+  const auto clear = [&frame, color_only = options.buffers == RenderBuffers::kColor](std::size_t i) {
+    if (color_only) frame.color[i].setZero();
+    else frame.clear_pixel(i);
+  };
   impl.run([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles), [&](const tbb::blocked_range<int>& range) {
       RTCIntersectContext ctx;
@@ -380,7 +410,7 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
                 impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
                                  rh.hit.primID, rh.ray.tfar, options);
               else
-                frame.clear_pixel(frame.index(u, v));
+                clear(frame.index(u, v));
             }
           continue;
         }
@@ -395,7 +425,7 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
             if (!valid[j]) continue;
             const int u = u0 + j % kBlock, v = v0 + j / kBlock;
             if (rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) {
-              frame.clear_pixel(frame.index(u, v));
+              clear(frame.index(u, v));
               continue;
             }
             const Vec3d dc = cam.camera_dir(u, v);
@@ -546,6 +576,53 @@ void RayCaster::occluded(std::span<const WorldRay> rays, std::span<std::uint8_t>
     });
   });
   impl_->check("occlusion rays");
+}
+
+void RayCaster::occluded_coherent(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const {
+  if (blocked.size() != rays.size()) throw Error("ray caster: occluded needs one slot per ray");
+  const Impl& impl = *impl_;
+  const std::size_t packets = (rays.size() + 15) / 16;
+  impl.run([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, packets, 16), [&](const tbb::blocked_range<std::size_t>& range) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      for (std::size_t p = range.begin(); p != range.end(); ++p) {
+        alignas(64) RTCRay16 ray16;
+        alignas(64) int valid[16];
+        bool any = false;
+        for (int j = 0; j < 16; ++j) {
+          const std::size_t i = 16 * p + static_cast<std::size_t>(j);
+          const bool usable = i < rays.size() && rays[i].origin.allFinite() && rays[i].direction.allFinite() &&
+                              rays[i].direction.squaredNorm() != 0.0;
+          any = any || usable;
+          valid[j] = usable ? -1 : 0;
+          // The same float ray as the single-ray path builds.
+          const RTCRay one = usable ? single_ray(rays[i].origin, rays[i].direction, rays[i].t_near, rays[i].t_far).ray
+                                    : single_ray(Vec3d::Zero(), Vec3d::UnitZ(), 0.0, 0.0).ray;
+          ray16.org_x[j] = one.org_x;
+          ray16.org_y[j] = one.org_y;
+          ray16.org_z[j] = one.org_z;
+          ray16.dir_x[j] = one.dir_x;
+          ray16.dir_y[j] = one.dir_y;
+          ray16.dir_z[j] = one.dir_z;
+          ray16.tnear[j] = one.tnear;
+          ray16.tfar[j] = one.tfar;
+          ray16.time[j] = 0.f;
+          ray16.mask[j] = 0xFFFFFFFFu;
+          ray16.id[j] = static_cast<unsigned>(j);
+          ray16.flags[j] = 0;
+        }
+        if (any) rtcOccluded16(valid, impl.rtc, &ctx, &ray16);
+        for (int j = 0; j < 16; ++j) {
+          const std::size_t i = 16 * p + static_cast<std::size_t>(j);
+          if (i >= rays.size()) break;
+          blocked[i] = valid[j] && ray16.tfar[j] < 0.f ? 1 : 0;  // Embree sets tfar = -inf when something is hit
+        }
+      }
+    });
+  });
+  impl_->check("occlusion ray packets");
 }
 
 }  // namespace synthreg

@@ -328,3 +328,66 @@ TEST(RayCaster, ACameraOnASurfaceSeesPastIt) {
     }
   }
 }
+
+// A colour-only render writes the same colours as the full render, on both paths, and clears
+// the pixels that see nothing even in a frame that held another image.
+TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
+  Scene scene = test::make_sphere_scene(Vec3d(0.2, -0.1, 2.5), 0.6, 60, 120);
+  Scene plane = test::make_plane_scene(4.0, 1.5);
+  plane.meshes[0].instance_id = 2;
+  plane.meshes[0].colors = {{0.f, 0.2f, 0.5f, 1.f}, {1.f, 0.2f, 0.5f, 1.f}, {1.f, 0.9f, 0.5f, 1.f}, {0.f, 0.2f, 0.1f, 1.f}};
+  scene.meshes.push_back(plane.meshes[0]);
+  scene.spheres.push_back({Vec3f(-0.8f, 0.3f, 2.0f), 0.25f, -1, 3});
+  scene.instance_names = {"mesh sphere", "plane", "sphere"};
+  const RayCaster caster(scene, 2);
+  const PinholeIntrinsics k{333, 251, 300.0, 300.0, 166.0, 125.0};
+  const Mat4d pose = look_at(Vec3d(0.5, -0.3, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0));
+  const Mat4d other = look_at(Vec3d(0.0, 0.0, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0));
+  for (const Shading shading : {Shading::kAlbedo, Shading::kLambert})
+    for (const RayPath path : {RayPath::kPacket16, RayPath::kSingle}) {
+      RenderOptions full;
+      full.shading = shading;
+      full.path = path;
+      RenderOptions color_only = full;
+      color_only.buffers = RenderBuffers::kColor;
+      const Frame reference = caster.render(k, pose, full);
+      Frame frame = caster.render(k, other, full);  // stale contents everywhere
+      caster.render(k, pose, color_only, frame);
+      ASSERT_EQ(frame.color.size(), reference.color.size());
+      std::size_t misses = 0, differ = 0;
+      for (std::size_t i = 0; i < frame.color.size(); ++i) {
+        differ += frame.color[i] == reference.color[i] ? 0 : 1;
+        misses += reference.geometry[i] == kNoHit ? 1 : 0;
+      }
+      EXPECT_EQ(differ, 0u);
+      EXPECT_GT(misses, 0u);
+    }
+}
+
+// Packets of occlusion rays give the single-ray answers, including inactive (invalid) lanes
+// and a last, partial packet.
+TEST(RayCaster, CoherentOcclusionMatchesSingleRays) {
+  const Scene scene = test::make_sphere_scene(Vec3d(0, 0, 3), 1.0, 40, 80);
+  const RayCaster caster(scene, 2);
+  const Vec3d projector(0.075, 0.0, 0.0);
+  std::vector<WorldRay> rays;
+  for (int v = 0; v < 120; ++v)
+    for (int u = 0; u < 161; ++u) {
+      const Vec3d target(-2.0 + 4.0 * u / 160.0, -1.5 + 3.0 * v / 119.0, 3.5);  // behind, beside and through the sphere
+      rays.push_back({projector, target - projector, 0.0, (u + v) % 3 == 0 ? 0.5 : 1.0});
+    }
+  rays[17] = {Vec3d(NAN, 0, 0), Vec3d(0, 0, 1), 0.0, 10.0};
+  rays[18] = {projector, Vec3d::Zero(), 0.0, 10.0};
+  std::vector<std::uint8_t> single(rays.size()), packets(rays.size());
+  caster.occluded(rays, single);
+  caster.occluded_coherent(rays, packets);
+  EXPECT_EQ(packets, single);
+  std::size_t blocked = 0;
+  for (const auto b : single) blocked += b;
+  EXPECT_GT(blocked, rays.size() / 10);
+  EXPECT_LT(blocked, rays.size() - rays.size() / 10);
+  EXPECT_EQ(packets[17], 0);
+  EXPECT_EQ(packets[18], 0);
+  std::vector<std::uint8_t> wrong(rays.size() - 1);
+  EXPECT_THROW(caster.occluded_coherent(rays, wrong), Error);
+}

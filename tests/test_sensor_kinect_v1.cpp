@@ -307,6 +307,5 @@ TEST(SensorKinectV1, ParametersAndErrors) {
   EXPECT_THROW(KinectV1Sensor(SensorParams{{"color_from_ir", "2"}}), Error);
 }
 
-
 }  // namespace
 }  // namespace synthreg

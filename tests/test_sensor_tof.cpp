@@ -338,5 +338,108 @@ TEST(SensorTof, ParametersAndBadValues) {
 }
 
 
+/// A concave corner: a back wall at z = 2 m (x < kCornerX) meeting a side wall x = kCornerX that
+/// runs from z = 0.3 to 2 m toward the camera, both albedo 0.5. The corner line is at column
+/// cx + fx·kCornerX/2 = 346.75.
+constexpr double kCornerX = 0.5, kCornerZ = 2.0;
+Scene corner_scene() {
+  Scene scene;
+  const int grey = add_grey(scene, 0.5f);
+  scene.meshes.push_back(quad("back", -3.f, float(kCornerX), -3.f, 3.f, float(kCornerZ), grey, 1));
+  Mesh side;
+  side.name = "side";
+  const auto x = float(kCornerX), z0 = 0.3f, z1 = float(kCornerZ);
+  side.positions = {{x, -3.f, z0}, {x, -3.f, z1}, {x, 3.f, z1}, {x, 3.f, z0}};
+  side.indices = {0, 1, 2, 0, 2, 3};
+  side.material = grey;
+  side.instance_id = 2;
+  scene.meshes.push_back(side);
+  scene.instance_names = {"back", "side"};
+  return scene;
+}
+
+/// Mean of (b − a) depth over pixels valid in both, columns [u0, u1], rows [v0, v1]; `longer`
+/// counts the pixels where b > a.
+struct Shift {
+  double mean = 0.0;
+  double longer_fraction = 0.0;
+  std::size_t pixels = 0;
+};
+Shift depth_shift(const Measurement& a, const Measurement& b, int u0, int u1, int v0, int v1) {
+  const PinholeIntrinsics k = kinect_v2();
+  Shift s;
+  std::size_t longer = 0;
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) {
+      const auto i = static_cast<std::size_t>(v * k.width + u);
+      if (!a.valid[i] || !b.valid[i]) continue;
+      s.mean += double(b.depth[i]) - double(a.depth[i]);
+      longer += b.depth[i] > a.depth[i];
+      ++s.pixels;
+    }
+  if (s.pixels > 0) {
+    s.mean /= double(s.pixels);
+    s.longer_fraction = double(longer) / double(s.pixels);
+  }
+  return s;
+}
+
+// One-bounce multipath in a concave corner: the indirect paths are longer than the direct one, so
+// the measured depth gets longer near the corner (the known ToF multipath bias, Fuchs 2010,
+// Naik et al. 2015), most on the side wall, which the camera sees at ~76° incidence (weak direct
+// return) while it is lit by the back wall. The same seed draws the same axial noise with and
+// without multipath, so (on − off) is the bias plus a little noise.
+TEST(SensorTof, MultipathLengthensDepthNearAConcaveCorner) {
+  const Scene scene = corner_scene();
+  const RayCaster caster(scene);
+  const Capture off = capture(caster, TofSensor());
+  const Capture on = capture(caster, TofSensor(SensorParams{{"multipath", "1"}}));
+  const Measurement exact{off.exact.depth, std::vector<std::uint8_t>(off.exact.size(), 1), {}};
+  // Back-wall pixels up to 47 px (~26 cm) left of the corner line (u = 346.75), central rows;
+  // side-wall pixels just right of it.
+  const Shift back = depth_shift(off.measured, on.measured, 300, 343, 160, 260);
+  const Shift back_vs_exact = depth_shift(exact, on.measured, 300, 343, 160, 260);
+  const Shift side = depth_shift(off.measured, on.measured, 349, 356, 160, 260);
+  std::printf("[tof] multipath near the corner: back wall %+.2f mm vs without (%.1f %% of %zu px longer), "
+              "%+.2f mm vs exact; side wall %+.2f mm vs without\n",
+              1e3 * back.mean, 100 * back.longer_fraction, back.pixels, 1e3 * back_vs_exact.mean, 1e3 * side.mean);
+  ASSERT_GT(back.pixels, 4000u);
+  EXPECT_GT(back.mean, 2e-3);
+  EXPECT_GT(back.longer_fraction, 0.95);
+  EXPECT_GT(back_vs_exact.mean, 2e-3);  // longer than exact, not only longer than without multipath
+  ASSERT_GT(side.pixels, 500u);
+  EXPECT_GT(side.mean, 10e-3);
+  EXPECT_GT(side.longer_fraction, 0.95);
+}
+
+// A single plane facing the camera has nothing to bounce off: multipath changes nothing.
+TEST(SensorTof, MultipathLeavesAnIsolatedPlaneUnchanged) {
+  const Scene scene = grey_plane(2.0, 0.5f);
+  const RayCaster caster(scene);
+  const Capture off = capture(caster, TofSensor());
+  const Capture on = capture(caster, TofSensor(SensorParams{{"multipath", "1"}}));
+  EXPECT_GT(valid_count(on.measured), on.exact.size() / 2);
+  EXPECT_EQ(on.measured.valid, off.measured.valid);
+  EXPECT_EQ(on.measured.depth, off.measured.depth);
+}
+
+TEST(SensorTof, MultipathDeterministicAndThreadCountIndependent) {
+  const Scene scene = corner_scene();
+  const RayCaster two(scene, 2), one(scene, 1);
+  const TofSensor tof(SensorParams{{"multipath", "1"}, {"multipath_samples", "8"}});
+  const Capture a = capture(two, tof, 9, 1), b = capture(one, tof, 9, 1), c = capture(two, tof, 10, 1);
+  EXPECT_EQ(a.measured.depth, b.measured.depth);
+  EXPECT_EQ(a.measured.valid, b.measured.valid);
+  EXPECT_NE(a.measured.depth, c.measured.depth);
+  const nlohmann::json p = tof.parameters();
+  EXPECT_EQ(p.at("multipath").get<double>(), 1.0);
+  EXPECT_EQ(p.at("multipath_samples").get<double>(), 8.0);
+  EXPECT_EQ(TofSensor().parameters().at("multipath").get<double>(), 0.0);
+  EXPECT_THROW(TofSensor(SensorParams{{"multipath", "2"}}), Error);
+  EXPECT_THROW(TofSensor(SensorParams{{"multipath_samples", "0"}}), Error);
+  EXPECT_THROW(TofSensor(SensorParams{{"multipath_samples", "2.5"}}), Error);
+  EXPECT_THROW(TofSensor(SensorParams{{"multipath_scale", "-1"}}), Error);
+}
+
 }  // namespace
 }  // namespace synthreg

@@ -39,6 +39,12 @@ struct LambertLights {
 
 enum class RayPath : std::uint8_t { kPacket16, kSingle };
 
+/// Which `Frame` buffers a render writes.
+enum class RenderBuffers : std::uint8_t {
+  kAll,    ///< every buffer
+  kColor,  ///< `color` only, bit-identical to kAll's; the other buffers are sized but unspecified
+};
+
 struct RenderOptions {
   /// Near clipping plane, z in metres: surfaces closer than this are not seen (a camera placed
   /// exactly on a surface would otherwise see it at depth 0).
@@ -46,6 +52,9 @@ struct RenderOptions {
   Shading shading = Shading::kLambert;
   LambertLights lights{};
   RayPath path = RayPath::kPacket16;
+  /// kColor: for a caller that needs a colour image only (an offset colour camera). It skips the
+  /// camera-frame normals and the other per-pixel writes, not the hit resolution.
+  RenderBuffers buffers = RenderBuffers::kAll;
 };
 
 /// A ray in world coordinates, for sensor models that cast their own rays.
@@ -97,6 +106,10 @@ class RayCaster {
   void intersect_coherent(std::span<const WorldRay> rays, std::span<WorldHit> hits) const;
   /// Whether anything lies on each ray between t_near and t_far.
   void occluded(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const;
+  /// The same answers as `occluded`, cast as 16-wide coherent packets of consecutive rays (order
+  /// the rays so that neighbours are close in origin and direction). Rays with a zero or
+  /// non-finite direction or origin are inactive lanes and report 0, as in `occluded`.
+  void occluded_coherent(std::span<const WorldRay> rays, std::span<std::uint8_t> blocked) const;
 
   [[nodiscard]] const Scene& scene() const;
   [[nodiscard]] int threads() const;

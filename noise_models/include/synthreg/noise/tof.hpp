@@ -24,8 +24,11 @@ namespace synthreg {
 ///   σ = σ_F · sqrt(A_ref / A).
 /// - Invalid: z outside [min_depth, max_depth], amplitude below `min_amplitude`, intensity
 ///   above `max_amplitude` (saturation).
+/// - Optional one-bounce multipath (`multipath` = 1, off by default): per pixel,
+///   `multipath_samples` cosine-weighted secondary rays from the pixel-centre surface point add
+///   the phasors of camera → P2 → P1 → camera paths before phase unwrapping.
 /// Colour is the exact frame's colour (the Kinect v2 colour camera is a separate sensor).
-/// Multipath interference and systematic wiggling are not modelled.
+/// Systematic wiggling is not modelled.
 class TofSensor final : public SensorModel {
  public:
   explicit TofSensor(const SensorParams& params = {});
@@ -55,6 +58,9 @@ class TofSensor final : public SensorModel {
   double reference_albedo_ = 0.5;
   double min_amplitude_ = 0.003;
   double max_amplitude_ = 3.0;
+  double multipath_ = 0;            // 1 = add one-bounce indirect returns
+  double multipath_samples_ = 16;   // secondary rays per pixel
+  double multipath_scale_ = 1.0;    // multiplies the indirect amplitude
 
   int frequency_count_ = 3;                // active frequencies, sorted ascending into freq_hz_
   std::array<double, 3> freq_hz_{};
