@@ -22,6 +22,9 @@
 
 namespace fs = std::filesystem;
 using namespace synthreg;
+using test::RunResult;
+using test::read_text;
+using test::run_command;
 
 namespace {
 
@@ -29,25 +32,9 @@ const std::string kRegeval = SYNTHREG_REGEVAL;
 const std::string kSynthgen = SYNTHREG_SYNTHGEN;
 const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 
-struct RunResult {
-  int code = -1;
-  std::string out;
-};
 
-RunResult run_cmd(const std::string& cmd_line, const fs::path& log) {
-  const std::string cmd = cmd_line + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  RunResult r;
-  r.out.assign(std::istreambuf_iterator<char>(in), {});
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+RunResult run_cmd(const std::string& cmd_line, const fs::path& log) { return run_command(cmd_line, log); }
 
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 using CsvRow = std::map<std::string, std::string>;
 std::vector<CsvRow> read_csv(const fs::path& p) {
@@ -139,7 +126,7 @@ class RegevalCli : public ::testing::Test {
     return out;
   }
 
-  static nlohmann::json summary(const fs::path& results) { return nlohmann::json::parse(read_all(results / "report" / "summary.json")); }
+  static nlohmann::json summary(const fs::path& results) { return nlohmann::json::parse(read_text(results / "report" / "summary.json")); }
 
   static std::size_t issue_count(const nlohmann::json& s, const std::string& method, const std::string& kind) {
     std::size_t n = 0;
@@ -213,7 +200,7 @@ TEST_F(RegevalCli, ExactTruthScoresZeroAndTheInitialGuessScoresTheMisalignment) 
     }
   }
   EXPECT_TRUE(s["issues"].empty()) << s["issues"].dump();
-  const std::string md = read_all(results / "report" / "summary.md");
+  const std::string md = read_text(results / "report" / "summary.md");
   EXPECT_NE(md.find("| exact | 100.0 |"), std::string::npos) << md;
 }
 
@@ -307,7 +294,7 @@ TEST_F(RegevalCli, BrokenRowsAreScoredInvalidAndCounted) {
   e[4].status = "failed";
   const fs::path m = method(results, "broken");
   write_estimates_csv(m / "estimates.csv", {e.begin(), e.end() - 5});  // the last 5 rows missing
-  std::string text = read_all(m / "estimates.csv");
+  std::string text = read_text(m / "estimates.csv");
   std::istringstream in(text);
   std::string out, line;
   int data_row = -1;
@@ -364,7 +351,7 @@ TEST_F(RegevalCli, BrokenRowsAreScoredInvalidAndCounted) {
       EXPECT_EQ(g["n_failed"], 1);
       EXPECT_NEAR(g["success_rate"].get<double>(), static_cast<double>(n - 10) / static_cast<double>(n), 1e-15);
     }
-  EXPECT_NE(read_all(results / "report" / "summary.md").find("missing_rows"), std::string::npos);
+  EXPECT_NE(read_text(results / "report" / "summary.md").find("missing_rows"), std::string::npos);
 }
 
 TEST_F(RegevalCli, MissingMethodFolderIsReportedAndAloneExitsOne) {
@@ -446,7 +433,7 @@ TEST_F(RegevalCli, ReportHtmlRendersInHeadlessChromium) {
   write_exr(m / "depth" / "000000.exr", dataset_->intrinsics.width, dataset_->intrinsics.height, {"Z"}, d);
   ASSERT_EQ(regeval(results.string(), work.path()).code, 0);
   const fs::path html = results / "report" / "report.html";
-  const std::string text = read_all(html);
+  const std::string text = read_text(html);
   for (const char* id : {"plot-success-vs-rre", "plot-success-vs-rte", "plot-ecdf-fontana", "plot-rre-vs-misalignment", "plot-rre-vs-overlap",
                          "plot-rmse-vs-iteration", "depth-error-initial-0"})
     EXPECT_NE(text.find(std::string("<svg xmlns=\"http://www.w3.org/2000/svg\" id=\"") + id + "\""), std::string::npos) << id;

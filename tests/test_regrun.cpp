@@ -20,37 +20,25 @@
 
 namespace fs = std::filesystem;
 using namespace synthreg;
+using test::RunResult;
+using test::read_text;
+using test::run_command;
 
 namespace {
 
 const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 
-struct RunResult {
-  int code = -1;
-  std::string out;
-};
 
 RunResult run(const std::string& tool, const std::string& args, const fs::path& log_dir) {
-  const fs::path log = log_dir / "log.txt";
-  const std::string cmd = tool + " " + args + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  RunResult r;
-  r.out.assign(std::istreambuf_iterator<char>(in), {});
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
+  return run_command(tool + " " + args, log_dir / "log.txt");
 }
 
 RunResult regrun(const std::string& args, const fs::path& log_dir) { return run(SYNTHREG_REGRUN, args, log_dir); }
 
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 /// estimates.csv without its runtime_s column (the one field that may differ between runs).
 std::string without_runtime(const fs::path& p) {
-  std::stringstream in(read_all(p)), out;
+  std::stringstream in(read_text(p)), out;
   for (std::string line; std::getline(in, line);) {
     if (line.empty() || line[0] == '#' || line.rfind("id,", 0) == 0) {
       out << line << "\n";
@@ -123,13 +111,13 @@ TEST(Regrun, EstimatesAreCloseToTruthAndDeterministic) {
     }
     // Byte-identical at 1 and 2 threads, but for runtime_s.
     EXPECT_EQ(without_runtime(dir / "a" / m / "estimates.csv"), without_runtime(dir / "b" / m / "estimates.csv"));
-    EXPECT_EQ(read_all(dir / "a" / m / "iterations.csv"), read_all(dir / "b" / m / "iterations.csv"));
-    EXPECT_EQ(read_all(dir / "a" / m / "method.json"), read_all(dir / "b" / m / "method.json"));
-    const auto meta = nlohmann::json::parse(read_all(dir / "a" / m / "method.json"));
+    EXPECT_EQ(read_text(dir / "a" / m / "iterations.csv"), read_text(dir / "b" / m / "iterations.csv"));
+    EXPECT_EQ(read_text(dir / "a" / m / "method.json"), read_text(dir / "b" / m / "method.json"));
+    const auto meta = nlohmann::json::parse(read_text(dir / "a" / m / "method.json"));
     EXPECT_EQ(meta.at("name"), m);
     EXPECT_EQ(meta.at("dataset").at("scene_sha256"), ds.scene_sha256);
     EXPECT_TRUE(meta.at("parameters").contains("sigma_c"));
-    EXPECT_GT(read_all(dir / "a" / m / "iterations.csv").size(), 100u);
+    EXPECT_GT(read_text(dir / "a" / m / "iterations.csv").size(), 100u);
   }
   // If the evaluator is built, it reads what we wrote.
 #ifdef SYNTHREG_REGEVAL

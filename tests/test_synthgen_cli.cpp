@@ -15,32 +15,18 @@
 
 namespace fs = std::filesystem;
 using namespace synthreg;
+using test::RunResult;
+using test::read_text;
+using test::run_command;
 
 namespace {
 
 const std::string kSynthgen = SYNTHREG_SYNTHGEN;
 const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 
-struct RunResult {
-  int code = -1;
-  std::string out;
-};
 
-RunResult run(const std::string& args, const fs::path& log_dir) {
-  const fs::path log = log_dir / "log.txt";
-  const std::string cmd = kSynthgen + " " + args + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
-  std::ifstream in(log);
-  RunResult r;
-  r.out.assign(std::istreambuf_iterator<char>(in), {});
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+RunResult run(const std::string& args, const fs::path& log_dir) { return run_command(kSynthgen + " " + args, log_dir / "log.txt"); }
 
-std::string read_all(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
 
 std::vector<fs::path> files_under(const fs::path& root) {
   std::vector<fs::path> out;
@@ -72,14 +58,14 @@ TEST(Synthgen, WritesTheDatasetLayoutOfDesignMd) {
                                 "gt/normal/" + n + ".exr", "gt/instance/" + n + ".png", "cloud/" + n + ".ply"})
       EXPECT_TRUE(fs::is_regular_file(ds / f)) << f;
   }
-  const auto manifest = nlohmann::json::parse(read_all(ds / "dataset.json"));
+  const auto manifest = nlohmann::json::parse(read_text(ds / "dataset.json"));
   EXPECT_EQ(manifest["format_version"], 1);
   EXPECT_EQ(manifest["scene"]["sha256"].get<std::string>().size(), 64u);
   EXPECT_EQ(manifest["views"].size(), 3u);
   EXPECT_EQ(manifest["intrinsics"]["width"], 160);
   EXPECT_DOUBLE_EQ(manifest["intrinsics"]["cx"].get<double>(), 79.5);
   // Every ordered pair, with T_gt = inv(T_wj) T_wi.
-  std::istringstream pairs(read_all(ds / "pairs.csv"));
+  std::istringstream pairs(read_text(ds / "pairs.csv"));
   std::string line;
   int rows = 0;
   const auto poses = read_tum(ds / "groundtruth.txt");
@@ -119,11 +105,11 @@ TEST(Synthgen, SameSeedGivesByteIdenticalDatasetsAtOneAndTwoThreads) {
   const auto fa = files_under(dir / "a"), fb = files_under(dir / "b");
   ASSERT_EQ(fa, fb);
   ASSERT_GT(fa.size(), 30u);
-  for (const fs::path& f : fa) EXPECT_EQ(read_all(dir / "a" / f), read_all(dir / "b" / f)) << f;
+  for (const fs::path& f : fa) EXPECT_EQ(read_text(dir / "a" / f), read_text(dir / "b" / f)) << f;
   // A different seed changes the noisy depth but not the exact truth.
   ASSERT_EQ(run(common + "--seed 6 -o " + (dir / "c").string(), dir.path()).code, 0);
-  EXPECT_NE(read_all(dir / "a/depth/000000.png"), read_all(dir / "c/depth/000000.png"));
-  EXPECT_EQ(read_all(dir / "a/gt/depth/000000.exr"), read_all(dir / "c/gt/depth/000000.exr"));
+  EXPECT_NE(read_text(dir / "a/depth/000000.png"), read_text(dir / "c/depth/000000.png"));
+  EXPECT_EQ(read_text(dir / "a/gt/depth/000000.exr"), read_text(dir / "c/gt/depth/000000.exr"));
 }
 
 TEST(Synthgen, BadUsageExitsTwoWithUsage) {
@@ -191,13 +177,13 @@ TEST(Synthgen, ProblemsFromAFileAreReusedExactly) {
   test::TempDir dir("sg_problems");
   const std::string common = "--views 8 --width 160 --height 120 -q --protocol fontana --perturbations 3 --min-overlap 0.1 ";
   ASSERT_EQ(run(common + "--seed 1 -o " + (dir / "a").string(), dir.path()).code, 0);
-  const std::string a = read_all(dir / "a/problems.csv");
+  const std::string a = read_text(dir / "a/problems.csv");
   EXPECT_GT(std::count(a.begin(), a.end(), '\n'), 6);
   // Another seed samples other problems; --problems-from brings the first ones back byte for byte.
   ASSERT_EQ(run(common + "--seed 2 -o " + (dir / "b").string(), dir.path()).code, 0);
-  EXPECT_NE(read_all(dir / "b/problems.csv"), a);
+  EXPECT_NE(read_text(dir / "b/problems.csv"), a);
   ASSERT_EQ(run(common + "--seed 2 --problems-from " + (dir / "a/problems.csv").string() + " -o " + (dir / "c").string(), dir.path()).code, 0);
-  EXPECT_EQ(read_all(dir / "c/problems.csv"), a);
+  EXPECT_EQ(read_text(dir / "c/problems.csv"), a);
   // A list naming views this dataset does not have is refused, and nothing is written.
   std::ofstream(dir / "bad.csv") << "id,source,target,overlap,t1,t2,t3,t4,t5,t6,t7,t8,t9,t10,t11,t12\n0,0,9,0.5,1,0,0,0,0,1,0,0,0,0,1,0\n";
   const RunResult r = run(common + "--problems-from " + (dir / "bad.csv").string() + " -o " + (dir / "d").string(), dir.path());

@@ -1,5 +1,9 @@
 #include "test_support.hpp"
 
+#include <sys/wait.h>
+
+#include <cstdlib>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -45,6 +49,20 @@ std::string base64(const Bytes& data) {
 Bytes read_bytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   return Bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+std::string read_text(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+RunResult run_command(const std::string& command_line, const std::filesystem::path& log) {
+  const std::string cmd = command_line + " > " + log.string() + " 2>&1";
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  r.out = read_text(log);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
 }
 
 void write_text(const std::filesystem::path& path, const std::string& text) {

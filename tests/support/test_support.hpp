@@ -27,8 +27,18 @@ using Bytes = std::vector<std::uint8_t>;
 /// Standard base64 (RFC 4648) with padding, for data URIs.
 [[nodiscard]] std::string base64(const Bytes& data);
 [[nodiscard]] Bytes read_bytes(const std::filesystem::path& path);
+/// The whole file as a string (binary mode); empty if it cannot be read.
+[[nodiscard]] std::string read_text(const std::filesystem::path& path);
 /// Writes `text` byte for byte (binary mode).
 void write_text(const std::filesystem::path& path, const std::string& text);
+
+/// The exit code of a command line (-1 if it did not exit normally) and its output.
+struct RunResult {
+  int code = -1;
+  std::string out;  ///< stdout and stderr, interleaved
+};
+/// Runs `command_line` through the shell with stdout and stderr redirected into `log`.
+[[nodiscard]] RunResult run_command(const std::string& command_line, const std::filesystem::path& log);
 
 /// Expects load_scene(path) to throw synthreg::Error whose message names the file and holds `fragment`.
 void expect_load_error(const std::filesystem::path& path, const std::string& fragment, const LoadOptions& options = {});
