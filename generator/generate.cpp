@@ -164,6 +164,43 @@ nlohmann::json intrinsics_json(const PinholeIntrinsics& k) {
 
 }  // namespace
 
+// The manifest fields every dataset shares: format, tool, command line and scene.
+nlohmann::json manifest_head(const GenerateOptions& opt, const Scene& scene, const fs::path& scene_path,
+                             const std::string& scene_sha) {
+  nlohmann::json manifest;
+  manifest["format"] = "synthreg-dataset";
+  manifest["format_version"] = kDatasetFormatVersion;
+  manifest["tool"] = "synthgen";
+  manifest["tool_version"] = SYNTHREG_VERSION;
+  manifest["command_line"] = opt.command_line;
+  const Aabb box = scene.bounds();
+  manifest["scene"] = {{"path", scene_path.string()},
+                       {"sha256", scene_sha},
+                       {"triangles", scene.triangle_count()},
+                       {"meshes", scene.meshes.size()},
+                       {"instances", scene.instance_names},
+                       {"bounds_min", {box.lo.x(), box.lo.y(), box.lo.z()}},
+                       {"bounds_max", {box.hi.x(), box.hi.y(), box.hi.z()}},
+                       {"allow_missing_textures", opt.load.allow_missing_textures},
+                       {"warnings", scene.warnings}};
+  return manifest;
+}
+
+nlohmann::json problems_json(const ProblemSpec& ps, std::size_t count) {
+  return {{"file", "problems.csv"},
+                          {"count", count},
+                          {"protocol", ps.from.empty() ? ps.protocol : "file"},
+                          {"from", ps.from.string()},
+                          {"min_overlap", ps.min_overlap},
+                          {"max_overlap", ps.max_overlap},
+                          {"perturbations", ps.perturbations},
+                          {"translation_m", {ps.t_lo, ps.t_hi}},
+                          {"rotation_deg", {ps.rot_lo_deg, ps.rot_hi_deg}},
+                          {"grid_rotation_deg", ps.grid_rot_deg},
+                          {"grid_translation_m", ps.grid_trans_m},
+                          {"rng", "KeyedRng(seed, view 0, stream kProblems) at the problem id"}};
+}
+
 fs::path default_scene_path() {
   std::vector<fs::path> candidates;
   if (const char* env = std::getenv("SYNTHREG_SCENE_DIR")) candidates.emplace_back(fs::path(env) / "room.gltf");
@@ -385,22 +422,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   write_tum(tmp / "groundtruth.txt", stamped);
   write_log(tmp / "trajectory.log", T_world_sensor);
 
-  nlohmann::json manifest;
-  manifest["format"] = "synthreg-dataset";
-  manifest["format_version"] = kDatasetFormatVersion;
-  manifest["tool"] = "synthgen";
-  manifest["tool_version"] = SYNTHREG_VERSION;
-  manifest["command_line"] = opt.command_line;
-  const Aabb box = scene.bounds();
-  manifest["scene"] = {{"path", scene_path.string()},
-                       {"sha256", scene_sha},
-                       {"triangles", scene.triangle_count()},
-                       {"meshes", scene.meshes.size()},
-                       {"instances", scene.instance_names},
-                       {"bounds_min", {box.lo.x(), box.lo.y(), box.lo.z()}},
-                       {"bounds_max", {box.hi.x(), box.hi.y(), box.hi.z()}},
-                       {"allow_missing_textures", opt.load.allow_missing_textures},
-                       {"warnings", scene.warnings}};
+  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
   manifest["output"] = "scan";
   manifest["sensor"] = {{"model", primary->name()}, {"parameters", primary->parameters()}};
   if (cross)
@@ -417,20 +439,8 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   rig_json["stations"] = "levelled rig camera poses: origin kept, sensor z = world +Y, sensor x = camera view direction projected";
   if (cross) rig_json["station_assignment"] = "view i < n: station 2i (--sensor); view n + i: station 2i + 1 (--cross-sensor)";
   manifest["rig"] = rig_json;
-  const ProblemSpec& ps = opt.problems;
-  manifest["problems"] = {{"file", "problems.csv"},
-                          {"count", problems.size()},
-                          {"protocol", ps.from.empty() ? ps.protocol : "file"},
-                          {"from", ps.from.string()},
-                          {"min_overlap", ps.min_overlap},
-                          {"max_overlap", ps.max_overlap},
-                          {"perturbations", ps.perturbations},
-                          {"translation_m", {ps.t_lo, ps.t_hi}},
-                          {"rotation_deg", {ps.rot_lo_deg, ps.rot_hi_deg}},
-                          {"grid_rotation_deg", ps.grid_rot_deg},
-                          {"grid_translation_m", ps.grid_trans_m},
-                          {"centroid", "mean of the source scan's exact points"},
-                          {"rng", "KeyedRng(seed, view 0, stream kProblems) at the problem id"}};
+  manifest["problems"] = problems_json(opt.problems, problems.size());
+  manifest["problems"]["centroid"] = "mean of the source scan's exact points";
   manifest["scan_ply"] = {{"format", "binary_little_endian"},
                           {"properties", {"x", "y", "z", "intensity", "ring", "azimuth", "time", "range_gt", "range", "instance"}},
                           {"types", {"float", "float", "float", "float", "ushort", "float", "float", "float", "float", "ushort"}},
@@ -648,38 +658,11 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   write_text(tmp / "depth.txt", depth_txt);
   write_text(tmp / "associations.txt", assoc);
 
-  nlohmann::json manifest;
-  manifest["format"] = "synthreg-dataset";
-  manifest["format_version"] = kDatasetFormatVersion;
-  manifest["tool"] = "synthgen";
-  manifest["tool_version"] = SYNTHREG_VERSION;
-  manifest["command_line"] = opt.command_line;
-  const Aabb box = scene.bounds();
-  manifest["scene"] = {{"path", scene_path.string()},
-                       {"sha256", scene_sha},
-                       {"triangles", scene.triangle_count()},
-                       {"meshes", scene.meshes.size()},
-                       {"instances", scene.instance_names},
-                       {"bounds_min", {box.lo.x(), box.lo.y(), box.lo.z()}},
-                       {"bounds_max", {box.hi.x(), box.hi.y(), box.hi.z()}},
-                       {"allow_missing_textures", opt.load.allow_missing_textures},
-                       {"warnings", scene.warnings}};
+  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
   manifest["sensor"] = {{"model", sensor->name()}, {"parameters", sensor->parameters()}};
   manifest["seed"] = opt.seed;
   manifest["rig"] = rig.description;
-  const ProblemSpec& ps = opt.problems;
-  manifest["problems"] = {{"file", "problems.csv"},
-                          {"count", problems.size()},
-                          {"protocol", ps.from.empty() ? ps.protocol : "file"},
-                          {"from", ps.from.string()},
-                          {"min_overlap", ps.min_overlap},
-                          {"max_overlap", ps.max_overlap},
-                          {"perturbations", ps.perturbations},
-                          {"translation_m", {ps.t_lo, ps.t_hi}},
-                          {"rotation_deg", {ps.rot_lo_deg, ps.rot_hi_deg}},
-                          {"grid_rotation_deg", ps.grid_rot_deg},
-                          {"grid_translation_m", ps.grid_trans_m},
-                          {"rng", "KeyedRng(seed, view 0, stream kProblems) at the problem id"}};
+  manifest["problems"] = problems_json(opt.problems, problems.size());
   manifest["camera"] = opt.camera;
   manifest["intrinsics"] = intrinsics_json(k);
   const LambertLights& l = opt.render.lights;
