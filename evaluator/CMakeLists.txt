@@ -7,7 +7,7 @@ if(SYNTHREG_EVALUATOR_SOURCES)
   target_include_directories(synthreg_evaluator PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-  target_link_libraries(synthreg_evaluator PUBLIC synthreg_core PRIVATE TBB::tbb)
+  target_link_libraries(synthreg_evaluator PUBLIC synthreg_core PRIVATE TBB::tbb nanoflann::nanoflann)
   synthreg_warnings(synthreg_evaluator)
   install(DIRECTORY include/synthreg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 else()

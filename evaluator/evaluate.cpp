@@ -12,6 +12,7 @@
 
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/ply.hpp"
 #include "synthreg/eval/cloud_metrics.hpp"
 #include "synthreg/eval/pose_metrics.hpp"
 #include "synthreg/eval/readers.hpp"
@@ -34,6 +35,7 @@ struct DatasetContext {
   std::map<std::pair<std::size_t, std::size_t>, double> overlaps;
   std::vector<std::unique_ptr<SourcePoints>> points;  ///< per view, built on first use
   bool points_ready = false;
+  std::optional<std::vector<Vec3d>> surface;  ///< the exact surface in the world frame, built on first use
 };
 
 PairErrors errors_of(const CloudErrors& c, const Mat4d& T_gt, const Mat4d& T) {
@@ -92,6 +94,29 @@ void prepare_points(DatasetContext& ctx, const EvalOptions& options) {
   for (const std::string& e : errors)
     if (!e.empty()) throw Error(e);
   ctx.points_ready = true;
+}
+
+// Every view's exact depth back-projected into the world frame, once per dataset.
+const std::vector<Vec3d>& exact_surface(DatasetContext& ctx) {
+  if (ctx.surface) return *ctx.surface;
+  const std::size_t n = ctx.dataset.views.size();
+  std::vector<std::vector<Vec3d>> per_view(n);
+  std::vector<std::string> errors(n);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t v) {
+    try {
+      const Mat4d& T = ctx.dataset.views[v].T_world_camera;
+      per_view[v] = back_project(read_exact_depth(ctx.dataset, v), ctx.dataset.intrinsics, 1);
+      for (Vec3d& p : per_view[v]) p = T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>();
+    } catch (const std::exception& e) {
+      errors[v] = e.what();
+    }
+  });
+  for (const std::string& e : errors)
+    if (!e.empty()) throw Error(e);
+  std::vector<Vec3d> all;
+  for (const auto& v : per_view) all.insert(all.end(), v.begin(), v.end());
+  ctx.surface = std::move(all);
+  return *ctx.surface;
 }
 
 std::string dataset_name(const fs::path& root) {
@@ -340,6 +365,11 @@ Evaluation evaluate(const EvalOptions& options) {
           row.est = errors_of(cloud[1], T_gt, *T_est);
           row.success = row.est.rte_m < options.success_rte_m && row.est.rre_deg < options.success_rre_deg;
           row.recalled = row.est.rmse_m < options.recall_rmse_m;
+          if (options.threedmatch_compat) {
+            const double p3 = threedmatch_p(points, rigid_inverse(T_gt) * *T_est);
+            row.rmse_3dmatch = std::sqrt(p3);
+            row.recalled_3dmatch = p3 <= options.recall_rmse_m * options.recall_rmse_m;  // mrEvaluateRegistration: p <= err2
+          }
         } else {
           row.est = options.failed_as_initial ? row.init : nan_errors();
         }
@@ -357,6 +387,7 @@ Evaluation evaluate(const EvalOptions& options) {
     }
 
     // Multi-view trajectory.
+    std::optional<TrajectoryErrors> first_trajectory;  // its alignment also places fused.ply
     for (const char* tname : {"trajectory.txt", "trajectory.log", "trajectory_kitti.txt"}) {
       const fs::path f = m.folder / tname;
       if (!fs::exists(f)) continue;
@@ -378,9 +409,32 @@ Evaluation evaluate(const EvalOptions& options) {
         if (absent) issue("trajectory", f, std::to_string(absent) + " views have no pose; scored over the others", absent);
         TrajectoryRow t{name, ctx->record.name, tname, trajectory_errors(gt, est, options.alignment, options.success_rte_m, options.success_rre_deg)};
         ev.trajectories.push_back(t);
+        if (!first_trajectory) first_trajectory = t.errors;
         scored_something = true;
       } catch (const Error& e) {
         issue("trajectory", f, e.what());
+      }
+    }
+
+    // Fused multi-view cloud, in the frame of the trajectory (aligned as the trajectory was) or,
+    // without one, in the dataset's world frame.
+    if (const fs::path f = m.folder / "fused.ply"; fs::exists(f)) {
+      m.inputs.push_back("fused.ply");
+      try {
+        const PointCloud cloud = read_ply(f);
+        const Mat4d A = first_trajectory ? first_trajectory->T_align : Mat4d::Identity();
+        std::vector<Vec3d> points;
+        points.reserve(cloud.size());
+        for (const Vec3f& p : cloud.points) {
+          if (!p.allFinite()) throw Error(f.string() + ": point " + std::to_string(points.size()) + " is not finite");
+          points.push_back(A.topLeftCorner<3, 3>() * p.cast<double>() + A.topRightCorner<3, 1>());
+        }
+        ReconRow r{name, ctx->record.name, "fused.ply", first_trajectory ? first_trajectory->alignment : "none", {}};
+        r.errors = recon_errors(points, exact_surface(*ctx), options.recon);
+        ev.recon.push_back(r);
+        scored_something = true;
+      } catch (const std::exception& e) {
+        issue("reconstruction", f, e.what());
       }
     }
 
@@ -420,7 +474,7 @@ Evaluation evaluate(const EvalOptions& options) {
     }
 
     if (!scored_something) {
-      const std::string why = pairwise ? "no usable result row" : "nothing to score (no estimates.csv, pairwise .log, *_result.txt, trajectory or depth/)";
+      const std::string why = pairwise ? "no usable result row" : "nothing to score (no estimates.csv, pairwise .log, *_result.txt, trajectory, fused.ply or depth/)";
       skip("empty_method", m.folder, why);
       continue;
     }

@@ -1,6 +1,8 @@
 #include "synthreg/eval/cloud_metrics.hpp"
 
 #include <cmath>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <limits>
 
@@ -50,26 +52,51 @@ SourcePoints make_source_points(const std::vector<Vec3d>& points, double epsilon
 
 namespace {
 
-// Sums over the points of ‖D·p + d‖² , ‖D·p + d‖ and ‖D·p + d‖·w for one affine error map, in
-// chunks with Eigen's packet math (SIMD). The summation order is fixed by the chunking, so the
-// result does not depend on threads.
+// Sums over the points of ‖D·p + d‖², ‖D·p + d‖ and ‖D·p + d‖·w for one affine error map.
+// Eight fixed lanes: point i always adds into lane i mod 8 and the lanes are combined in one
+// order, so the sums do not depend on threads or on the vector width the compiler picked. The
+// avx2 clone (no FMA: the same roundings as the default one) runs where the CPU has it; the
+// lane loop is written for the auto-vectoriser (sqrt needs -fno-math-errno, CMakeLists.txt).
 struct ErrorSums {
   double sq = 0, len = 0, scaled = 0;
 };
 
-constexpr Eigen::Index kChunk = 1024;
+constexpr std::size_t kLanes = 8;
 
-void accumulate(const SourcePoints& s, const Mat3d& D, const Vec3d& d, Eigen::Index begin, Eigen::Index count, ErrorSums& out,
-                Eigen::Array<double, kChunk, 1>& sq) {
-  using Map = Eigen::Map<const Eigen::ArrayXd>;
-  const Map x(s.x.data() + begin, count), y(s.y.data() + begin, count), z(s.z.data() + begin, count), w(s.inv_radius.data() + begin, count);
-  auto head = sq.head(count);
-  head = (D(0, 0) * x + D(0, 1) * y + D(0, 2) * z + d.x()).square() + (D(1, 0) * x + D(1, 1) * y + D(1, 2) * z + d.y()).square() +
-         (D(2, 0) * x + D(2, 1) * y + D(2, 2) * z + d.z()).square();
-  out.sq += head.sum();
-  head = head.sqrt();  // once: sqrt is the bottleneck of the whole evaluation
-  out.len += head.sum();
-  out.scaled += (head * w).sum();
+__attribute__((target_clones("avx2", "default"))) ErrorSums accumulate(const SourcePoints& s, const Mat3d& D, const Vec3d& d) {
+  const double* x = s.x.data();
+  const double* y = s.y.data();
+  const double* z = s.z.data();
+  const double* w = s.inv_radius.data();
+  const double a0 = D(0, 0), a1 = D(0, 1), a2 = D(0, 2), b0 = D(1, 0), b1 = D(1, 1), b2 = D(1, 2), c0 = D(2, 0), c1 = D(2, 1),
+               c2 = D(2, 2), d0 = d.x(), d1 = d.y(), d2 = d.z();
+  double sq[kLanes] = {}, len[kLanes] = {}, scaled[kLanes] = {};
+  const std::size_t n = s.size();
+  std::size_t i = 0;
+  for (; i + kLanes <= n; i += kLanes)
+    for (std::size_t k = 0; k < kLanes; ++k) {
+      const double ex = a0 * x[i + k] + a1 * y[i + k] + a2 * z[i + k] + d0;
+      const double ey = b0 * x[i + k] + b1 * y[i + k] + b2 * z[i + k] + d1;
+      const double ez = c0 * x[i + k] + c1 * y[i + k] + c2 * z[i + k] + d2;
+      const double e2 = ex * ex + ey * ey + ez * ez;
+      const double e = std::sqrt(e2);
+      sq[k] += e2;
+      len[k] += e;
+      scaled[k] += e * w[i + k];
+    }
+  for (std::size_t k = 0; i < n; ++i, ++k) {
+    const double ex = a0 * x[i] + a1 * y[i] + a2 * z[i] + d0;
+    const double ey = b0 * x[i] + b1 * y[i] + b2 * z[i] + d1;
+    const double ez = c0 * x[i] + c1 * y[i] + c2 * z[i] + d2;
+    const double e2 = ex * ex + ey * ey + ez * ez;
+    const double e = std::sqrt(e2);
+    sq[k] += e2;
+    len[k] += e;
+    scaled[k] += e * w[i];
+  }
+  ErrorSums out;
+  for (std::size_t k = 0; k < kLanes; ++k) out.sq += sq[k], out.len += len[k], out.scaled += scaled[k];
+  return out;
 }
 
 CloudErrors finish(const SourcePoints& s, const ErrorSums& e) {
@@ -90,26 +117,33 @@ std::vector<CloudErrors> cloud_errors(const SourcePoints& s, const Mat4d& T_gt, 
     for (CloudErrors& e : out) e.rmse_m = e.mae_m = e.fontana_err = nan;
     return out;
   }
-  // T_gt·p − T_est·p = D·p + d: one affine map per estimate; every estimate shares each chunk's loads.
+  // T_gt·p − T_est·p = D·p + d: one affine map per estimate.
   std::vector<Mat3d> D;
   std::vector<Vec3d> d;
   for (const Mat4d& T : T_est) {
     D.push_back(T_gt.topLeftCorner<3, 3>() - T.topLeftCorner<3, 3>());
     d.push_back(T_gt.topRightCorner<3, 1>() - T.topRightCorner<3, 1>());
   }
-  std::vector<ErrorSums> sums(T_est.size());
-  Eigen::Array<double, kChunk, 1> buffer;
-  const auto n = static_cast<Eigen::Index>(s.size());
-  for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
-    const Eigen::Index count = std::min(kChunk, n - begin);
-    for (std::size_t k = 0; k < T_est.size(); ++k) accumulate(s, D[k], d[k], begin, count, sums[k], buffer);
-  }
-  for (std::size_t k = 0; k < T_est.size(); ++k) out[k] = finish(s, sums[k]);
+  for (std::size_t k = 0; k < T_est.size(); ++k) out[k] = finish(s, accumulate(s, D[k], d[k]));
   return out;
 }
 
 CloudErrors cloud_errors(const SourcePoints& s, const Mat4d& T_gt, const Mat4d& T_est) {
   return cloud_errors(s, T_gt, std::vector<Mat4d>{T_est})[0];
+}
+
+double threedmatch_p(const SourcePoints& s, const Mat4d& T_delta, std::size_t max_points) {
+  const std::size_t n = s.size();
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t stride = max_points > 0 ? std::max<std::size_t>(1, (n + max_points - 1) / max_points) : 1;
+  Eigen::Quaterniond q(Mat3d(T_delta.topLeftCorner<3, 3>()));
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  const Vec3d t = T_delta.topRightCorner<3, 1>(), r = q.vec();
+  // erᵀ·Σ·er / N with Σ = Σ G_iᵀG_i equals the mean of ‖G_i·er‖² = ‖t + r × p_i‖².
+  double sum = 0;
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < n; i += stride, ++used) sum += (t + r.cross(Vec3d(s.x[i], s.y[i], s.z[i]))).squaredNorm();
+  return sum / static_cast<double>(used);
 }
 
 }  // namespace synthreg::eval

@@ -51,6 +51,7 @@ TrajectoryErrors trajectory_errors(const std::vector<Mat4d>& gt, const std::vect
     T_align = gt[0] * rigid_inverse(est[0]);
     e.alignment = "anchor_view_0";
   }
+  e.T_align = T_align;
   double sum_sq = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Mat4d aligned = T_align * est[i];

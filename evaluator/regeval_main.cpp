@@ -13,8 +13,8 @@
 int main(int argc, char** argv) {
   CLI::App app{"regeval: score registration / depth-refinement results against a synthgen dataset's exact ground truth.\n"
                "Reads results/<method>/ (estimates.csv, 3DMatch .log, Fontana *_result.txt, iterations.csv, trajectory.txt|.log,\n"
-               "trajectory_kitti.txt, depth/NNNNNN.png|exr, method.json) and writes results/report/ (per_problem.csv, summary.csv,\n"
-               "summary.json, summary.md, report.html; trajectory.csv, depth.csv when present). Prints the Markdown summary.\n"
+               "trajectory_kitti.txt, fused.ply, depth/NNNNNN.png|exr, method.json) and writes results/report/ (per_problem.csv,\n"
+               "summary.csv, summary.json, summary.md, report.html; trajectory.csv, recon.csv, depth.csv when present). Prints the Markdown summary.\n"
                "Metric definitions: docs/evaluation.md."};
   app.set_version_flag("--version", std::string("regeval ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(40);
@@ -41,6 +41,12 @@ int main(int argc, char** argv) {
   app.add_option("--alignment", alignment, "Trajectory alignment before ATE: umeyama (SE(3)) | anchor (view 0)")
       ->check(CLI::IsMember({"umeyama", "anchor"}))
       ->capture_default_str();
+  app.add_flag("--3dmatch-compat", opt.threedmatch_compat,
+               "Also the 3DMatch .info approximation of the RMSE (rmse_3dmatch_approx) and its recall, to reproduce published numbers");
+  app.add_option("--fscore-tau", opt.recon.tau_m, "fused.ply: precision / recall / F-score distance threshold, metres (strict <)")
+      ->capture_default_str();
+  app.add_option("--recon-voxel", opt.recon.voxel_m, "fused.ply: voxel size both clouds are downsampled to first, metres (< 0: tau/2; 0: none)")
+      ->capture_default_str();
   app.add_option("--depth-min", opt.depth_range.min_m, "Depth metrics: exact depth range used, metres")->capture_default_str();
   app.add_option("--depth-max", opt.depth_range.max_m, "... upper end")->capture_default_str();
   app.add_option("--overlap-bin", sopt.overlap_bin, "Width of the overlap groups")->capture_default_str();
@@ -59,7 +65,7 @@ int main(int argc, char** argv) {
     std::cerr << "regeval: " << e.what() << "\n" << app.help() << std::flush;
     return 2;
   }
-  if (!(opt.success_rte_m > 0) || !(opt.success_rre_deg > 0) || !(opt.recall_rmse_m > 0) || !(sopt.overlap_bin > 0) || !(sopt.rotation_bin > 0) ||
+  if (!(opt.success_rte_m > 0) || !(opt.success_rre_deg > 0) || !(opt.recall_rmse_m > 0) || !(sopt.overlap_bin > 0) || !(sopt.rotation_bin > 0) || !(opt.recon.tau_m > 0) ||
       !(opt.repair_limit >= opt.ortho_tolerance) || !(opt.depth_range.max_m > opt.depth_range.min_m)) {
     std::cerr << "regeval: thresholds and bin widths must be positive, --repair-limit >= --ortho-tolerance, --depth-max > --depth-min\n";
     return 2;

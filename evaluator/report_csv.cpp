@@ -26,7 +26,8 @@ std::string per_problem_csv(const Evaluation& ev) {
       "# regeval per-problem errors; transforms map source-camera into target-camera coordinates; angles in degrees, lengths in metres\n"
       "method,dataset,scene,sensor,id,source,target,status,format,runtime_s,rre_deg,rte_m,rmse_m,mae_m,fontana_err,success,recalled,"
       "init_rre_deg,init_rte_m,init_rmse_m,init_mae_m,init_fontana_err,init_rot_deg,init_trans_m,overlap_src,overlap_tgt,points,"
-      "fontana_excluded,defect,repaired,reason\n";
+      "fontana_excluded,defect,repaired," +
+      std::string(ev.options.threedmatch_compat ? "rmse_3dmatch_approx,recalled_3dmatch," : "") + "reason\n";
   for (const ProblemRow& r : ev.rows) {
     out += clean(r.method) + "," + clean(r.dataset) + "," + clean(r.scene) + "," + clean(r.sensor) + "," + std::to_string(r.id) + "," +
            std::to_string(r.source) + "," + std::to_string(r.target) + "," + r.status + "," + r.format + "," + csv_number(r.runtime_s);
@@ -36,7 +37,9 @@ std::string per_problem_csv(const Evaluation& ev) {
                      r.overlap_src, r.overlap_tgt})
       out += "," + csv_number(v);
     out += "," + std::to_string(r.points) + "," + std::to_string(r.fontana_excluded) + "," + csv_number(r.defect) + "," +
-           (r.repaired ? "1" : "0") + "," + clean(r.reason) + "\n";
+           (r.repaired ? "1" : "0") + "," +
+           (ev.options.threedmatch_compat ? csv_number(r.rmse_3dmatch) + "," + (r.recalled_3dmatch ? "1" : "0") + "," : std::string()) +
+           clean(r.reason) + "\n";
   }
   return out;
 }
@@ -81,6 +84,22 @@ std::string trajectory_csv(const Evaluation& ev) {
       out += "," + csv_number(v);
     out += "," + std::to_string(e.pairs);
     for (double v : {e.pair_rre_median_deg, e.pair_rte_median_m, e.pair_rre_mean_deg, e.pair_rte_mean_m, e.pair_success_rate}) out += "," + csv_number(v);
+    out += "\n";
+  }
+  return out;
+}
+
+std::string recon_csv(const Evaluation& ev) {
+  std::string out =
+      "method,dataset,file,alignment,tau_m,voxel_m,points_recon,points_gt,accuracy_mean_m,accuracy_median_m,completeness_mean_m,"
+      "completeness_median_m,chamfer_l1_m,chamfer_l2_m2,precision,recall,fscore\n";
+  for (const ReconRow& r : ev.recon) {
+    const ReconErrors& e = r.errors;
+    out += clean(r.method) + "," + clean(r.dataset) + "," + clean(r.file) + "," + r.alignment + "," + csv_number(e.tau_m) + "," + csv_number(e.voxel_m) +
+           "," + std::to_string(e.points_recon) + "," + std::to_string(e.points_gt);
+    for (double v : {e.accuracy_mean_m, e.accuracy_median_m, e.completeness_mean_m, e.completeness_median_m, e.chamfer_l1_m, e.chamfer_l2_m2,
+                     e.precision, e.recall, e.fscore})
+      out += "," + csv_number(v);
     out += "\n";
   }
   return out;

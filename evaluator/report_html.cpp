@@ -149,6 +149,25 @@ std::string report_html(const Evaluation& ev, const std::vector<GroupSummary>& s
     html += "</div>\n";
   }
 
+  if (!ev.recon.empty()) {
+    html += "<h2>Fused cloud vs the exact surface</h2>\n<table><tr><th>method</th><th>dataset</th><th>alignment</th><th>τ (m)</th><th>points</th>"
+            "<th>accuracy mean (m)</th><th>completeness mean (m)</th><th>Chamfer-L1 (m)</th><th>precision %</th><th>recall %</th><th>F-score %</th></tr>\n";
+    std::vector<PlotSeries> precision, recall;
+    for (const ReconRow& r : ev.recon) {
+      const ReconErrors& e = r.errors;
+      html += "<tr><td>" + xml_escape(r.method) + "</td><td>" + xml_escape(r.dataset) + "</td><td>" + r.alignment + "</td><td>" + fmt(e.tau_m) + "</td><td>" +
+              std::to_string(e.points_recon) + "</td><td>" + fmt(e.accuracy_mean_m) + "</td><td>" + fmt(e.completeness_mean_m) + "</td><td>" +
+              fmt(e.chamfer_l1_m) + "</td><td>" + fmt(100 * e.precision, "%.1f") + "</td><td>" + fmt(100 * e.recall, "%.1f") + "</td><td>" +
+              fmt(100 * e.fscore, "%.1f") + "</td></tr>\n";
+      precision.push_back({r.method, e.curve_tau_m, e.curve_precision});
+      recall.push_back({r.method, e.curve_tau_m, e.curve_recall});
+    }
+    html += "</table>\n<div class=\"grid\">\n";
+    html += svg_plot({"plot-recon-precision", "Precision vs distance threshold (fused → exact)", "threshold (m)", "fraction of fused points"}, precision);
+    html += svg_plot({"plot-recon-recall", "Recall vs distance threshold (exact → fused)", "threshold (m)", "fraction of exact points"}, recall);
+    html += "</div>\n";
+  }
+
   if (!ev.depth.empty()) {
     html += "<h2>Depth refinement: |depth − exact| per block (colour 0 → max of the pair; grey = no measurement)</h2>\n<div class=\"grid\">\n";
     std::map<std::string, int> shown;

@@ -46,7 +46,7 @@ std::string summary_json(const Evaluation& ev, const std::vector<GroupSummary>& 
     nlohmann::json e = {{"method", g.method},       {"dataset", g.dataset},   {"group_by", g.group_by},   {"group", g.group},
                         {"n", g.n},                 {"n_ok", g.n_ok},         {"n_failed", g.n_failed},   {"n_timeout", g.n_timeout},
                         {"n_oom", g.n_oom},         {"n_invalid", g.n_invalid}, {"n_missing", g.n_missing}, {"n_repaired", g.n_repaired},
-                        {"success_rate", num(g.success_rate)}, {"recall_rate", num(g.recall_rate)},
+                        {"success_rate", num(g.success_rate)}, {"recall_rate", num(g.recall_rate)}, {"recall_rate_3dmatch_compat", num(g.recall_rate_3dmatch)},
                         {"runtime_s", {{"median", num(g.runtime_median_s)}, {"mean", num(g.runtime_mean_s)}, {"max", num(g.runtime_max_s)}}}};
     for (const std::string& m : summary_metrics()) {
       e["metrics"][m]["all"] = stats_json(g.all.at(m));
@@ -69,6 +69,17 @@ std::string summary_json(const Evaluation& ev, const std::vector<GroupSummary>& 
                                  {"pairs", e.pairs}, {"pair_rre_median_deg", num(e.pair_rre_median_deg)}, {"pair_rte_median_m", num(e.pair_rte_median_m)},
                                  {"pair_success_rate", num(e.pair_success_rate)}, {"view_position_error_m", e.view_position_error_m},
                                  {"view_rotation_error_deg", e.view_rotation_error_deg}});
+  }
+  j["reconstruction"] = nlohmann::json::array();
+  for (const ReconRow& r : ev.recon) {
+    const ReconErrors& e = r.errors;
+    j["reconstruction"].push_back({{"method", r.method}, {"dataset", r.dataset}, {"file", r.file}, {"alignment", r.alignment},
+                                   {"tau_m", num(e.tau_m)}, {"voxel_m", num(e.voxel_m)}, {"points_recon", e.points_recon},
+                                   {"points_gt", e.points_gt}, {"accuracy_mean_m", num(e.accuracy_mean_m)},
+                                   {"accuracy_median_m", num(e.accuracy_median_m)}, {"completeness_mean_m", num(e.completeness_mean_m)},
+                                   {"completeness_median_m", num(e.completeness_median_m)}, {"chamfer_l1_m", num(e.chamfer_l1_m)},
+                                   {"chamfer_l2_m2", num(e.chamfer_l2_m2)}, {"precision", num(e.precision)}, {"recall", num(e.recall)},
+                                   {"fscore", num(e.fscore)}});
   }
   j["depth"] = nlohmann::json::array();
   for (const DepthRow& d : ev.depth)

@@ -62,6 +62,9 @@ std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummar
     out += "## Pairwise registration\n\n";
     out += table("Success rate (%)", summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.success_rate, "%.1f"); });
     out += table("Registration recall (%)", summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate, "%.1f"); });
+    if (ev.options.threedmatch_compat)
+      out += table("Registration recall, 3DMatch .info approximation (%) (--3dmatch-compat; underestimates rotation errors, docs/evaluation.md)", summaries,
+                   methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate_3dmatch, "%.1f"); });
     out += table("RRE (deg): median / Q75 / Q95, all", summaries, methods, datasets, [](const GroupSummary& g) {
       const MetricStats& s = g.all.at("rre_deg");
       return fmt(s.median) + " / " + fmt(s.q75) + " / " + fmt(s.q95);
@@ -104,6 +107,17 @@ std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummar
       out += "| " + cell_text(t.method) + " | " + cell_text(t.dataset) + " | " + e.alignment + " | " + std::to_string(e.views) + " | " + fmt(e.ate_rmse_m) +
              " | " + fmt(e.rot_mean_deg) + " | " + fmt(e.rpe_trans_rmse_m) + " | " + fmt(e.rpe_rot_mean_deg) + " | " + fmt(e.pair_rre_median_deg) +
              " | " + fmt(e.pair_rte_median_m) + " | " + fmt(100 * e.pair_success_rate, "%.1f") + " |\n";
+    }
+    out += "\n";
+  }
+  if (!ev.recon.empty()) {
+    out += "## Fused cloud vs the exact surface\n\n| method | dataset | alignment | τ (m) | points | accuracy mean / median (m) | completeness mean / median (m) | Chamfer-L1 (m) | precision (%) | recall (%) | F-score (%) |\n|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    for (const ReconRow& r : ev.recon) {
+      const ReconErrors& e = r.errors;
+      out += "| " + cell_text(r.method) + " | " + cell_text(r.dataset) + " | " + r.alignment + " | " + fmt(e.tau_m) + " | " + std::to_string(e.points_recon) +
+             " | " + fmt(e.accuracy_mean_m) + " / " + fmt(e.accuracy_median_m) + " | " + fmt(e.completeness_mean_m) + " / " + fmt(e.completeness_median_m) +
+             " | " + fmt(e.chamfer_l1_m) + " | " + fmt(100 * e.precision, "%.1f") + " | " + fmt(100 * e.recall, "%.1f") + " | " +
+             fmt(100 * e.fscore, "%.1f") + " |\n";
     }
     out += "\n";
   }

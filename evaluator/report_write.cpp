@@ -33,6 +33,7 @@ void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summari
     write_file(tmp / "summary.md", summary_markdown(ev, summaries));
     write_file(tmp / "report.html", report_html(ev, summaries));
     if (!ev.trajectories.empty()) write_file(tmp / "trajectory.csv", trajectory_csv(ev));
+    if (!ev.recon.empty()) write_file(tmp / "recon.csv", recon_csv(ev));
     if (!ev.depth.empty()) write_file(tmp / "depth.csv", depth_csv(ev));
     const fs::path old = parent / ("." + dir.filename().string() + ".old-" + std::to_string(::getpid()));
     if (fs::exists(dir)) fs::rename(dir, old);

@@ -82,7 +82,7 @@ std::vector<GroupSummary> summarise(const Evaluation& ev, const SummaryOptions& 
     GroupSummary g;
     std::tie(g.method, g.dataset, g.group_by, g.group) = key;
     g.n = rows.size();
-    std::size_t success = 0, recalled = 0;
+    std::size_t success = 0, recalled = 0, recalled_3dmatch = 0;
     std::vector<double> runtime;
     for (const ProblemRow* r : rows) {
       g.n_ok += r->status == "ok";
@@ -94,10 +94,12 @@ std::vector<GroupSummary> summarise(const Evaluation& ev, const SummaryOptions& 
       g.n_repaired += r->repaired;
       success += r->success;
       recalled += r->recalled;
+      recalled_3dmatch += r->recalled_3dmatch;
       if (std::isfinite(r->runtime_s)) runtime.push_back(r->runtime_s);
     }
     g.success_rate = static_cast<double>(success) / static_cast<double>(g.n);
     g.recall_rate = static_cast<double>(recalled) / static_cast<double>(g.n);
+    if (ev.options.threedmatch_compat) g.recall_rate_3dmatch = static_cast<double>(recalled_3dmatch) / static_cast<double>(g.n);
     for (const std::string& m : summary_metrics()) {
       std::vector<double> all, succ;
       for (const ProblemRow* r : rows) {

@@ -4,11 +4,12 @@
 usage: eval_crosscheck.py RESULTS_DIR DATASET_DIR
 
 Reads the dataset (dataset.json, problems.csv, gt/depth/*.exr, depth/*.png), each method's own
-files (estimates.csv, trajectory.txt, depth/*.exr) and regeval's report (per_problem.csv,
-summary.csv, trajectory.csv, depth.csv), recomputes RRE (scipy Rotation.as_rotvec), RTE, RMSE,
-MAE, the Fontana error, quantiles/std, Spearman (scipy.stats.spearmanr), ATE after SE(3)
-Umeyama alignment, and the depth metrics, and checks agreement to 1e-9 (relative). Shares no
-code with regeval. Prints "crosscheck: ok" and exits 0 on agreement, else lists mismatches.
+files (estimates.csv, trajectory.txt, fused.ply, depth/*.exr) and regeval's report
+(per_problem.csv, summary.csv, trajectory.csv, recon.csv, depth.csv), recomputes RRE (scipy
+Rotation.as_rotvec), RTE, RMSE, MAE, the Fontana error, quantiles/std, Spearman
+(scipy.stats.spearmanr), ATE after SE(3) Umeyama alignment, the fused cloud's accuracy,
+completeness, Chamfer and F-score (numpy voxel grid, scipy cKDTree) and the depth metrics, and
+checks agreement to 1e-9 (relative). Shares no code with regeval. Prints "crosscheck: ok" and exits 0 on agreement, else lists mismatches.
 """
 import csv
 import json
@@ -135,34 +136,85 @@ def main(results, dataset):
                     close(f"{g['method']} p {metric}~{cov}", g[f"p_{metric}_vs_{cov}"], res.pvalue, 1e-15)
 
     # ATE after SE(3) Umeyama alignment (Umeyama 1991, eqs. 38-42, written here from the paper).
+    def read_tum(path):
+        est = {}
+        for line in open(path):
+            if line.strip() and not line.startswith("#"):
+                v = [float(x) for x in line.split()]
+                T = np.eye(4)
+                T[:3, :3] = Rotation.from_quat(v[4:8]).as_matrix()
+                T[:3, 3] = v[1:4]
+                est[int(round(v[0]))] = T
+        return est
+
+    def umeyama_se3(est):
+        views = sorted(est)
+        X = np.array([est[i][:3, 3] for i in views]).T
+        Y = np.array([poses[i][:3, 3] for i in views]).T
+        mx, my = X.mean(axis=1, keepdims=True), Y.mean(axis=1, keepdims=True)
+        S = (Y - my) @ (X - mx).T / X.shape[1]
+        U, _, Vt = np.linalg.svd(S)
+        D = np.eye(3)
+        if np.linalg.det(U) * np.linalg.det(Vt) < 0:
+            D[2, 2] = -1
+        R = U @ D @ Vt
+        return R, (my - R @ mx), X, Y, views
+
     traj_csv = os.path.join(results, "report", "trajectory.csv")
     if os.path.exists(traj_csv):
         for t in read_csv(traj_csv):
-            path = os.path.join(results, t["method"], t["file"])
-            est = {}
-            for line in open(path):
-                if line.strip() and not line.startswith("#"):
-                    v = [float(x) for x in line.split()]
-                    T = np.eye(4)
-                    T[:3, :3] = Rotation.from_quat(v[4:8]).as_matrix()
-                    T[:3, 3] = v[1:4]
-                    est[int(round(v[0]))] = T
-            views = sorted(est)
-            X = np.array([est[i][:3, 3] for i in views]).T
-            Y = np.array([poses[i][:3, 3] for i in views]).T
-            mx, my = X.mean(axis=1, keepdims=True), Y.mean(axis=1, keepdims=True)
-            S = (Y - my) @ (X - mx).T / X.shape[1]
-            U, _, Vt = np.linalg.svd(S)
-            D = np.eye(3)
-            if np.linalg.det(U) * np.linalg.det(Vt) < 0:
-                D[2, 2] = -1
-            R = U @ D @ Vt
-            tr = my - R @ mx
+            est = read_tum(os.path.join(results, t["method"], t["file"]))
+            R, tr, X, Y, views = umeyama_se3(est)
             err = np.linalg.norm(R @ X + tr - Y, axis=0)
             close(f"{t['method']} ate_rmse_m", t["ate_rmse_m"], math.sqrt(np.mean(err**2)))
             close(f"{t['method']} ate_median_m", t["ate_median_m"], np.median(err))
             rot = [np.degrees(np.linalg.norm(Rotation.from_matrix(poses[i][:3, :3].T @ R @ est[i][:3, :3]).as_rotvec())) for i in views]
             close(f"{t['method']} rot_mean_deg", t["rot_mean_deg"], np.mean(rot), 1e-7)
+
+    # Fused cloud vs the exact surface (Tanks and Temples definitions; Open3D's voxel grid).
+    def read_ply_xyz(path):
+        data = open(path, "rb").read()
+        end = data.index(b"end_header\n") + len(b"end_header\n")
+        header = data[:end].decode().split("\n")
+        n = int(next(h.split()[2] for h in header if h.startswith("element vertex")))
+        props = [h.split()[1:] for h in header if h.startswith("property")]
+        assert "format binary_little_endian 1.0" in header and props[:3] == [["float", "x"], ["float", "y"], ["float", "z"]], path
+        size = {"float": 4, "uchar": 1}
+        stride = sum(size[p[0]] for p in props)
+        raw = np.frombuffer(data[end : end + n * stride], dtype=np.uint8).reshape(n, stride)
+        return raw[:, :12].copy().view("<f4").reshape(n, 3).astype(np.float64)
+
+    def voxel_mean(P, voxel):
+        if voxel <= 0:
+            return P
+        key = np.floor((P - (P.min(axis=0) - 0.5 * voxel)) / voxel).astype(np.int64)
+        _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.reshape(-1)
+        return np.stack([np.bincount(inverse, weights=P[:, c]) for c in range(3)], axis=1) / counts[:, None]
+
+    recon_csv = os.path.join(results, "report", "recon.csv")
+    if os.path.exists(recon_csv):
+        from scipy.spatial import cKDTree
+
+        truth = np.concatenate([source_points(v) @ poses[v][:3, :3].T + poses[v][:3, 3] for v in sorted(poses)])
+        for r in read_csv(recon_csv):
+            P = read_ply_xyz(os.path.join(results, r["method"], r["file"]))
+            if r["alignment"] == "umeyama_se3":
+                R, tr, *_ = umeyama_se3(read_tum(os.path.join(results, r["method"], "trajectory.txt")))
+                P = P @ R.T + tr.reshape(3)
+            tau, voxel = float(r["tau_m"]), float(r["voxel_m"])
+            rec, gt = voxel_mean(P, voxel), voxel_mean(truth, voxel)
+            close(f"{r['method']} points_recon", r["points_recon"], len(rec))
+            close(f"{r['method']} points_gt", r["points_gt"], len(gt))
+            d_rg = cKDTree(gt).query(rec)[0]
+            d_gr = cKDTree(rec).query(gt)[0]
+            prec, rec_ = np.mean(d_rg < tau), np.mean(d_gr < tau)
+            ref = {"accuracy_mean_m": d_rg.mean(), "accuracy_median_m": np.median(d_rg), "completeness_mean_m": d_gr.mean(),
+                   "completeness_median_m": np.median(d_gr), "chamfer_l1_m": 0.5 * (d_rg.mean() + d_gr.mean()),
+                   "chamfer_l2_m2": np.mean(d_rg**2) + np.mean(d_gr**2), "precision": prec, "recall": rec_,
+                   "fscore": 2 * prec * rec_ / (prec + rec_) if prec + rec_ > 0 else 0.0}
+            for key, value in ref.items():
+                close(f"{r['method']} recon {key}", r[key], value)
 
     # Depth metrics (monodepth2 / KITTI definitions), per frame.
     depth_csv = os.path.join(results, "report", "depth.csv")

@@ -1,13 +1,18 @@
 // regeval's metrics against hand-computed values and brute-force oracles (docs/evaluation.md).
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <limits>
+#include <map>
 #include <numbers>
 #include <random>
 
+#include "synthreg/error.hpp"
 #include "synthreg/eval/cloud_metrics.hpp"
 #include "synthreg/eval/depth_metrics.hpp"
 #include "synthreg/eval/pose_metrics.hpp"
+#include "synthreg/eval/recon_metrics.hpp"
 #include "synthreg/eval/statistics.hpp"
 #include "synthreg/eval/trajectory_metrics.hpp"
 
@@ -125,6 +130,33 @@ TEST(EvalCloud, FontanaEqualsADirectComputation) {
   EXPECT_NEAR(e.rmse_m, std::sqrt(sq / static_cast<double>(p.size())), 1e-12 * e.rmse_m);
 }
 
+TEST(EvalCloud, ThreeDMatchApproximationIsExactForTranslationAndHalvesRotationRmse) {
+  const std::vector<Vec3d> pts = random_points(4000, 21);
+  const SourcePoints s = make_source_points(pts);
+  // Pure translation: p = ‖t‖², the exact squared RMSE.
+  Mat4d T = Mat4d::Identity();
+  T.topRightCorner<3, 1>() = Vec3d(0.03, -0.04, 0.12);
+  EXPECT_NEAR(threedmatch_p(s, T, 0), 0.13 * 0.13, 1e-15);
+  // Pure rotation by θ about z through the source origin: q_xyz = (0, 0, sin θ/2), so
+  // p = sin²(θ/2)·mean(x² + y²), while the exact RMSE is 2·sin(θ/2)·sqrt(mean(x² + y²)):
+  // the approximation's RMSE is exactly half (the missing lever-arm factor 2).
+  const double theta = 3.0 * std::numbers::pi / 180.0;
+  Mat4d R = Mat4d::Identity();
+  R.topLeftCorner<3, 3>() = axis_angle(3.0, Vec3d(0, 0, 1));
+  double r2 = 0;
+  for (const Vec3d& p : pts) r2 += p.x() * p.x() + p.y() * p.y();
+  r2 /= static_cast<double>(pts.size());
+  EXPECT_NEAR(threedmatch_p(s, R, 0), std::pow(std::sin(theta / 2), 2) * r2, 1e-15);
+  const double exact = cloud_errors(s, Mat4d::Identity(), R).rmse_m;
+  EXPECT_NEAR(std::sqrt(threedmatch_p(s, R, 0)) / exact, 0.5, 1e-12);
+  // The 5000-point cap strides evenly: 4000 points → all; a cap of 1000 uses every 4th.
+  EXPECT_EQ(threedmatch_p(s, R, 5000), threedmatch_p(s, R, 0));
+  double sub = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < pts.size(); i += 4, ++n) sub += std::pow(std::sin(theta / 2), 2) * (pts[i].x() * pts[i].x() + pts[i].y() * pts[i].y());
+  EXPECT_NEAR(threedmatch_p(s, R, 1000), sub / static_cast<double>(n), 1e-15);
+}
+
 TEST(EvalCloud, FontanaExcludesAPointAtTheCentroid) {
   const SourcePoints s = make_source_points({{-1, 0, 0}, {1, 0, 0}, {0, 0, 0}});
   EXPECT_EQ(s.fontana_excluded, 1u);
@@ -187,6 +219,90 @@ TEST(EvalTrajectory, AGaugeShiftedExactTrajectoryHasZeroError) {
   const TrajectoryErrors e = trajectory_errors(gt, est, Alignment::anchor, 0.6, 10);
   Vec3d moved = rigid_inverse(gauge).topLeftCorner<3, 3>() * Vec3d(0.1, 0, 0);
   EXPECT_NEAR(e.ate_rmse_m, moved.norm() / std::sqrt(6.0), 1e-12);
+}
+
+TEST(EvalTrajectory, ReportsTheAlignmentItUsed) {
+  std::vector<Mat4d> gt, est;
+  Mat4d gauge = Mat4d::Identity();
+  gauge.topLeftCorner<3, 3>() = axis_angle(25, Vec3d(1, 2, 3));
+  gauge.topRightCorner<3, 1>() = Vec3d(-1, 4, 0.5);
+  for (int i = 0; i < 5; ++i) {
+    Mat4d T = Mat4d::Identity();
+    T.topLeftCorner<3, 3>() = axis_angle(20.0 * i, Vec3d(0, 1, 0));
+    T.topRightCorner<3, 1>() = Vec3d(std::cos(i), 0.2 * i, std::sin(i));
+    gt.push_back(T);
+    est.push_back(gauge * T);
+  }
+  for (Alignment a : {Alignment::umeyama_se3, Alignment::anchor})
+    EXPECT_LT((trajectory_errors(gt, est, a, 0.6, 10).T_align - rigid_inverse(gauge)).norm(), 1e-12);
+}
+
+TEST(EvalRecon, VoxelMeansAndNearestDistancesEqualBruteForce) {
+  const std::vector<Vec3d> p = random_points(3000, 11), q = random_points(500, 12);
+  const double voxel = 0.37;
+  // Brute force: Open3D's grid (origin = min − voxel/2), mean per occupied cell.
+  Vec3d lo = p[0];
+  for (const Vec3d& x : p) lo = lo.cwiseMin(x);
+  std::map<std::array<long long, 3>, std::pair<Vec3d, int>> cells;
+  for (const Vec3d& x : p) {
+    const Vec3d r = (x - (lo - Vec3d::Constant(voxel / 2))) / voxel;
+    const std::array<long long, 3> key{static_cast<long long>(std::floor(r.x())), static_cast<long long>(std::floor(r.y())),
+                                       static_cast<long long>(std::floor(r.z()))};
+    auto& c = cells.try_emplace(key, Vec3d::Zero(), 0).first->second;
+    c.first += x, ++c.second;
+  }
+  const std::vector<Vec3d> down = voxel_downsample_mean(p, voxel);
+  ASSERT_EQ(down.size(), cells.size());
+  std::size_t k = 0;
+  for (const auto& [key, c] : cells) EXPECT_LT((down[k++] - c.first / c.second).norm(), 1e-12);
+  const std::vector<double> d = nearest_distances(q, p);
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    double best = std::numeric_limits<double>::infinity();
+    for (const Vec3d& x : p) best = std::min(best, (x - q[i]).norm());
+    EXPECT_DOUBLE_EQ(d[i], best) << i;
+  }
+}
+
+TEST(EvalRecon, HalfPlaneLiftedByThreeMillimetresHasAnalyticScores) {
+  // Truth: a 1 m × 1 m grid on z = 0, 1 cm pitch. Reconstruction: its half x <= 0.5 lifted by 3 mm.
+  // Every reconstructed point's nearest truth point is straight below (accuracy 3 mm); a truth
+  // point at x > 0.5 is sqrt((x − 0.5)² + 0.003²) from the reconstruction.
+  std::vector<Vec3d> truth, recon;
+  std::vector<double> comp;
+  for (int i = 0; i <= 100; ++i)
+    for (int j = 0; j <= 100; ++j) {
+      const double x = 0.01 * i, y = 0.01 * j;
+      truth.emplace_back(x, y, 0.0);
+      if (i <= 50) recon.emplace_back(x, y, 0.003);
+      comp.push_back(i <= 50 ? 0.003 : std::hypot(0.01 * (i - 50), 0.003));
+    }
+  ReconOptions o;
+  o.tau_m = 0.025;
+  o.voxel_m = 0;
+  const ReconErrors e = recon_errors(recon, truth, o);
+  EXPECT_EQ(e.points_recon, recon.size());
+  EXPECT_EQ(e.points_gt, truth.size());
+  EXPECT_NEAR(e.accuracy_mean_m, 0.003, 1e-12);
+  EXPECT_NEAR(e.accuracy_median_m, 0.003, 1e-12);
+  double comp_mean = 0, comp_sq = 0, below = 0;
+  for (double c : comp) comp_mean += c, comp_sq += c * c, below += c < o.tau_m;
+  comp_mean /= static_cast<double>(comp.size());
+  EXPECT_NEAR(e.completeness_mean_m, comp_mean, 1e-12);
+  EXPECT_NEAR(e.completeness_median_m, 0.003, 1e-12);  // 51 of 101 columns are at 3 mm
+  EXPECT_NEAR(e.chamfer_l1_m, 0.5 * (0.003 + comp_mean), 1e-12);
+  EXPECT_NEAR(e.chamfer_l2_m2, 0.003 * 0.003 + comp_sq / static_cast<double>(comp.size()), 1e-12);
+  EXPECT_DOUBLE_EQ(e.precision, 1.0);
+  EXPECT_DOUBLE_EQ(e.recall, 53.0 / 101.0);  // columns 0..50 and the two at 1 and 2 cm beyond
+  EXPECT_DOUBLE_EQ(e.recall, below / static_cast<double>(comp.size()));
+  EXPECT_NEAR(e.fscore, 2 * e.recall / (1 + e.recall), 1e-15);
+  ASSERT_EQ(e.curve_tau_m.size(), 40u);
+  EXPECT_DOUBLE_EQ(e.curve_recall[19], e.recall);          // the curve passes through τ
+  EXPECT_DOUBLE_EQ(e.curve_precision[0], 0.0);             // τ/20 = 1.25 mm < 3 mm
+  // The default voxel is τ/2, and an empty cloud is an error, not a crash.
+  o.voxel_m = -1;
+  EXPECT_DOUBLE_EQ(recon_errors(recon, truth, o).voxel_m, 0.0125);
+  EXPECT_THROW((void)recon_errors({}, truth, o), Error);
+  EXPECT_THROW((void)recon_errors(recon, {}, o), Error);
 }
 
 TEST(EvalStatistics, QuantileMeanStdFollowNumpy) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
@@ -16,6 +17,7 @@
 
 #include "synthreg/dataset.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/results_io.hpp"
 #include "test_support.hpp"
@@ -202,6 +204,83 @@ TEST_F(RegevalCli, ExactTruthScoresZeroAndTheInitialGuessScoresTheMisalignment) 
   EXPECT_TRUE(s["issues"].empty()) << s["issues"].dump();
   const std::string md = read_text(results / "report" / "summary.md");
   EXPECT_NE(md.find("| exact | 100.0 |"), std::string::npos) << md;
+  EXPECT_EQ(md.find("3DMatch .info approximation"), std::string::npos);  // only when asked
+
+  // --3dmatch-compat: the exact truth has p = 0 and is recalled; the approximation never exceeds
+  // the exact RMSE by much (it drops the lever-arm factor 2 of the rotation part).
+  ASSERT_EQ(regeval(results.string() + " --3dmatch-compat", work.path()).code, 0);
+  for (const CsvRow& row : read_csv(results / "report" / "per_problem.csv")) {
+    const double approx = num(row, "rmse_3dmatch_approx");
+    if (row.at("method") == "exact") {
+      EXPECT_LT(approx, 1e-12);  // T_gt⁻¹·T_gt is the identity up to rounding
+      EXPECT_EQ(row.at("recalled_3dmatch"), "1");
+    } else {
+      EXPECT_GT(approx, 0.0);
+      EXPECT_EQ(row.at("recalled_3dmatch") == "1", approx <= 0.2);
+    }
+  }
+  EXPECT_NE(read_text(results / "report" / "summary.md").find("3DMatch .info approximation"), std::string::npos);
+}
+
+TEST_F(RegevalCli, FusedCloudOfTheExactSurfaceScoresPerfectAndALiftedOneItsLift) {
+  test::TempDir work("regeval_fused");
+  const fs::path results = work / "results";
+  // "exact": every view's exact depth back-projected, written in a gauge-shifted world with a
+  // trajectory in the same gauge, so regeval must undo the gauge with the trajectory's alignment.
+  // "lifted": the same points 5 mm higher in the dataset world, no trajectory (no alignment).
+  Mat4d gauge = Mat4d::Identity();
+  gauge.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.7, Vec3d(0.2, 1, 0.1).normalized()).toRotationMatrix();
+  gauge.topRightCorner<3, 1>() = Vec3d(0.3, -1.2, 2.0);
+  PointCloud exact, lifted;
+  std::vector<StampedPose> poses;
+  for (const DatasetView& view : dataset_->views) {
+    const std::vector<float> depth = read_exact_depth(*dataset_, view.index);
+    const PinholeIntrinsics& k = dataset_->intrinsics;
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        const double z = depth[static_cast<std::size_t>(v * k.width + u)];
+        if (!(z > 0)) continue;
+        const Vec3d w = view.T_world_camera.topLeftCorner<3, 3>() * (z * k.ray_z1(u, v)) + view.T_world_camera.topRightCorner<3, 1>();
+        exact.points.push_back((gauge.topLeftCorner<3, 3>() * w + gauge.topRightCorner<3, 1>()).cast<float>());
+        lifted.points.push_back((w + Vec3d(0, 0, 0.005)).cast<float>());
+      }
+    poses.push_back({static_cast<double>(view.index), gauge * view.T_world_camera});
+  }
+  const fs::path me = method(results, "exact");
+  write_tum(me / "trajectory.txt", poses, "test trajectory");
+  write_ply(me / "fused.ply", exact);
+  write_ply(method(results, "lifted") / "fused.ply", lifted);
+  const RunResult r = regeval(results.string() + " --recon-voxel 0 --fscore-tau 0.02", work.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::vector<CsvRow> rows = read_csv(results / "report" / "recon.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  for (const CsvRow& row : rows) {
+    EXPECT_EQ(num(row, "points_recon"), static_cast<double>(exact.size()));
+    EXPECT_EQ(num(row, "points_gt"), static_cast<double>(exact.size()));
+    EXPECT_EQ(num(row, "precision"), 1.0);
+    EXPECT_EQ(num(row, "tau_m"), 0.02);
+    if (row.at("method") == "exact") {
+      EXPECT_EQ(row.at("alignment"), "umeyama_se3");
+      EXPECT_LT(num(row, "accuracy_mean_m"), 1e-6);  // float storage of fused.ply
+      EXPECT_LT(num(row, "completeness_mean_m"), 1e-6);
+      EXPECT_EQ(num(row, "recall"), 1.0);
+      EXPECT_EQ(num(row, "fscore"), 1.0);
+    } else {
+      EXPECT_EQ(row.at("alignment"), "none");
+      EXPECT_GT(num(row, "accuracy_mean_m"), 1e-3);  // the floor and ceiling are exactly 5 mm away
+      EXPECT_LT(num(row, "accuracy_mean_m"), 0.005 + 1e-6);  // nothing is farther than the lift
+    }
+  }
+  EXPECT_NE(read_text(results / "report" / "report.html").find("id=\"plot-recon-recall\""), std::string::npos);
+  EXPECT_NE(read_text(results / "report" / "summary.md").find("## Fused cloud vs the exact surface"), std::string::npos);
+  // A fused.ply with a NaN point is reported, not a crash; the method is then unscored.
+  PointCloud bad = lifted;
+  bad.points[3].x() = std::numeric_limits<float>::quiet_NaN();
+  test::TempDir work2("regeval_fused_bad");
+  write_ply(method(work2 / "results", "nan") / "fused.ply", bad);
+  const RunResult r2 = regeval((work2 / "results").string(), work2.path());
+  EXPECT_EQ(r2.code, 1) << r2.out;
+  EXPECT_NE(r2.out.find("fused.ply: point 3 is not finite"), std::string::npos) << r2.out;
 }
 
 TEST_F(RegevalCli, ReadsThreeDMatchLogFontanaResultsTrajectoriesAndDepth) {
@@ -491,6 +570,18 @@ TEST_F(RegevalCli, NumpyScipyCrossCheckAgreesToOnePartInABillion) {
     poses.push_back({static_cast<double>(v.index), T});
   }
   write_tum(m / "trajectory.txt", poses);
+  // fused.ply: every view's measured depth placed by the (perturbed) trajectory.
+  PointCloud fused;
+  for (const DatasetView& v : dataset_->views) {
+    const std::vector<float> d = read_measured_depth(*dataset_, v.index);
+    const Mat4d& T = poses[v.index].T_world_camera;
+    const PinholeIntrinsics& k = dataset_->intrinsics;
+    for (int y = 0; y < k.height; ++y)
+      for (int x = 0; x < k.width; ++x)
+        if (const double z = d[static_cast<std::size_t>(y * k.width + x)]; z > 0)
+          fused.points.push_back((T.topLeftCorner<3, 3>() * (z * k.ray_z1(x, y)) + T.topRightCorner<3, 1>()).cast<float>());
+  }
+  write_ply(m / "fused.ply", fused);
   fs::create_directories(m / "depth");
   for (std::size_t v = 0; v < 2; ++v) {
     std::vector<float> d = read_measured_depth(*dataset_, v);

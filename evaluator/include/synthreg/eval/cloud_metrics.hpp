@@ -37,6 +37,14 @@ struct CloudErrors {
   double fontana_err = 0.0;  ///< mean ‖T_est·p − T_gt·p‖ / ‖T_gt·p − c‖ over the non-excluded points
 };
 
+/// 3DMatch's approximate squared RMSE (mrComputeTransformationError): p = erᵀ·Σ·er / Σ(0,0)
+/// with er = [t; q_xyz] of T_delta = T_gt⁻¹·T_est (w ≥ 0) and the information matrix
+/// Σ = Σ_i G_iᵀG_i, G_i = [I | −[p_i]×] over the points (source frame), in [t; r] order without
+/// the lever-arm factor 2, as GeoTransformer builds gt.info; that is p = mean ‖t + q_xyz × p_i‖².
+/// It underestimates the rotational part by about 4× in p (2× in RMSE); docs/evaluation.md.
+/// At most `max_points` points are used (even raster-order stride; 3DMatch caps at 5000).
+[[nodiscard]] double threedmatch_p(const SourcePoints& points, const Mat4d& T_delta, std::size_t max_points = 5000);
+
 /// Errors of T_est against T_gt over the points. NaN for an empty cloud.
 [[nodiscard]] CloudErrors cloud_errors(const SourcePoints& points, const Mat4d& T_gt, const Mat4d& T_est);
 /// The same for several estimates in one pass over the points (the estimate and the initial guess).

@@ -4,11 +4,13 @@
 // docs/evaluation.md defines every quantity here.
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
 
 #include "synthreg/eval/depth_metrics.hpp"
+#include "synthreg/eval/recon_metrics.hpp"
 #include "synthreg/eval/trajectory_metrics.hpp"
 #include "synthreg/results_io.hpp"
 
@@ -26,6 +28,8 @@ struct EvalOptions {
   std::size_t max_points = 0;              ///< 0: every exact source point; else a raster-order stride subsample to at most this
   Alignment alignment = Alignment::umeyama_se3;
   DepthRange depth_range;
+  ReconOptions recon;                      ///< fused.ply scoring: τ and the voxel size
+  bool threedmatch_compat = false;         ///< also the 3DMatch .info approximation of the RMSE and its recall (p <= recall², non-strict)
   bool failed_as_initial = false;          ///< errors of failed rows: the initial guess's (Fontana) instead of NaN
   int threads = 0;                         ///< 0: all cores
 };
@@ -47,6 +51,8 @@ struct ProblemRow {
   PairErrors est, init;             ///< the estimate's errors; the initial guess T_init·T_gt's errors
   std::size_t points = 0, fontana_excluded = 0;
   bool success = false, recalled = false;
+  double rmse_3dmatch = std::numeric_limits<double>::quiet_NaN();  ///< sqrt(p) of the .info approximation (--3dmatch-compat)
+  bool recalled_3dmatch = false;
   double init_rot_deg = 0, init_trans_m = 0;   ///< T_init's angle and translation, from problems.csv
   double overlap_src = 0, overlap_tgt = 0;     ///< pairs.csv overlap source→target and target→source
   double defect = 0;                            ///< ‖RᵀR − I‖_F as written
@@ -55,13 +61,21 @@ struct ProblemRow {
 
 /// Something wrong with the input that did not stop the evaluation; counted in the report.
 struct Issue {
-  std::string method, kind, file, message;  ///< kind: missing_method, no_dataset, dataset_mismatch, empty_method, reader, broken_row, unknown_id, duplicate_id, missing_rows, trajectory, depth
+  std::string method, kind, file, message;  ///< kind: missing_method, no_dataset, dataset_mismatch, empty_method, reader, broken_row, unknown_id, duplicate_id, missing_rows, trajectory, depth, reconstruction, reconstruction
   std::size_t count = 1;
 };
 
 struct TrajectoryRow {
   std::string method, dataset, file;
   TrajectoryErrors errors;
+};
+
+/// A method's fused cloud (fused.ply) against the exact surface: the union of every view's
+/// exact depth back-projected into the world frame.
+struct ReconRow {
+  std::string method, dataset, file;
+  std::string alignment;   ///< the trajectory's alignment applied to the cloud, or "none" (dataset world frame)
+  ReconErrors errors;
 };
 
 struct DepthRow {
@@ -95,6 +109,7 @@ struct Evaluation {
   std::vector<ProblemRow> rows;
   std::vector<Issue> issues;
   std::vector<TrajectoryRow> trajectories;
+  std::vector<ReconRow> recon;
   std::vector<DepthRow> depth;
   std::vector<MethodRecord> methods;
   std::vector<DatasetRecord> datasets;

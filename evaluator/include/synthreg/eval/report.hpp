@@ -1,6 +1,6 @@
 #pragma once
 // The report files of docs/evaluation.md "Report": per_problem.csv, summary.csv, summary.json,
-// summary.md, trajectory.csv, depth.csv and the self-contained report.html.
+// summary.md, trajectory.csv, recon.csv, depth.csv and the self-contained report.html.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -16,6 +16,7 @@ namespace synthreg::eval {
 [[nodiscard]] std::string per_problem_csv(const Evaluation& ev);
 [[nodiscard]] std::string summary_csv(const std::vector<GroupSummary>& summaries);
 [[nodiscard]] std::string trajectory_csv(const Evaluation& ev);
+[[nodiscard]] std::string recon_csv(const Evaluation& ev);
 [[nodiscard]] std::string depth_csv(const Evaluation& ev);
 [[nodiscard]] std::string summary_json(const Evaluation& ev, const std::vector<GroupSummary>& summaries);
 /// GitHub Markdown: methods as rows, datasets as columns (the thesis' tables 3-7), then issues.

@@ -2,6 +2,7 @@
 // Statistics per method × dataset × group (docs/evaluation.md "Statistics"): counts, success
 // rate, quantiles over all scored problems and over successes only, Spearman's ρ of each error
 // against the initial misalignment and the overlap, runtime.
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -29,6 +30,7 @@ struct MetricStats {
 struct GroupSummary {
   std::string method, dataset, group_by, group;  ///< group_by: all | scene | sensor | overlap_bin | misalignment_bin
   std::size_t n = 0, n_ok = 0, n_failed = 0, n_timeout = 0, n_oom = 0, n_invalid = 0, n_missing = 0, n_repaired = 0;
+  double recall_rate_3dmatch = std::numeric_limits<double>::quiet_NaN();  ///< --3dmatch-compat only: .info-approximation recall
   double success_rate = 0, recall_rate = 0;       ///< over all n problems (a failed or missing row is not a success)
   std::map<std::string, MetricStats> all, successes;
   std::map<std::string, Spearman> rho;            ///< key "<metric>~<covariate>", over the status-ok rows

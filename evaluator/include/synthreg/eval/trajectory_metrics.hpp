@@ -25,6 +25,7 @@ struct TrajectoryErrors {
   double pair_rre_median_deg = 0, pair_rte_median_m = 0, pair_rre_mean_deg = 0, pair_rte_mean_m = 0;
   double pair_success_rate = 0;
   std::vector<double> view_position_error_m, view_rotation_error_deg;
+  Mat4d T_align = Mat4d::Identity();  ///< the alignment used: maps the estimate's world into the true world
 };
 
 /// All trajectory errors. `gt` and `est` have the same length (>= 2; >= 3 for Umeyama).
