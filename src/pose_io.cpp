@@ -48,9 +48,9 @@ void check_rotation(const Mat3d& R, const std::filesystem::path& path, std::size
 
 }  // namespace
 
-void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>& poses) {
+void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>& poses, const std::string& what) {
   auto out = open_out(path);
-  out << "# ground truth trajectory, camera-to-world (T_world_camera)\n# timestamp tx ty tz qx qy qz qw\n";
+  out << "# " << what << ", camera-to-world (T_world_camera)\n# timestamp tx ty tz qx qy qz qw\n";
   for (const StampedPose& p : poses) {
     const auto q = rotation_to_quaternion_xyzw(p.T_world_camera);
     out << exact_number(p.stamp);

@@ -1,6 +1,7 @@
 #pragma once
 // Trajectory files. Every pose here is camera-to-world (T_world_camera).
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include "synthreg/geometry.hpp"
@@ -13,7 +14,8 @@ struct StampedPose {
 };
 
 /// TUM RGB-D: "timestamp tx ty tz qx qy qz qw" per line, '#' comments.
-void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>& poses);
+/// `what` names the trajectory in the header comment ("ground truth trajectory", "estimated …").
+void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>& poses, const std::string& what = "ground truth trajectory");
 [[nodiscard]] std::vector<StampedPose> read_tum(const std::filesystem::path& path);
 
 /// Redwood / Open3D .log: a line "i i i+1" then four rows of the 4x4 matrix, per pose.
