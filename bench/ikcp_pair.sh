@@ -11,6 +11,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 "$build/generator/synthgen" "$build/scenes/room.gltf" --views 8 --width 640 --height 480 --sensor "$sensor" \
   --protocol fontana --perturbations 1 --rot-range 5,5 --trans-range 0.1,0.1 --min-overlap 0.5 -q -o "$tmp/ds"
+echo "load before: $(uptime)"
 for threads in 1 2; do
   start=$(date +%s.%N)
   "$build/registration/regrun" "$tmp/ds" --methods ikcp_k10,ikcp_k1 --problems 0-1 --threads "$threads" -q -o "$tmp/r$threads"
@@ -21,4 +22,5 @@ for threads in 1 2; do
       "$tmp/r$threads/$m/estimates.csv"
   done
   echo "  regrun wall time (read 8 views' clouds, prepare, 2 methods x 2 pairs): $(echo "$end - $start" | bc) s"
+  echo "  load: $(uptime)"
 done

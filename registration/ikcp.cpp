@@ -6,7 +6,8 @@
 #include <limits>
 #include <memory>
 #include <string>
-
+#include <utility>
+#include <vector>
 
 #include "ikcp_internal.hpp"
 #include "synthreg/registration/solver.hpp"
@@ -33,10 +34,22 @@ TargetModel::TargetModel(const Cloud& target, const IkcpOptions& options) : clou
 
 std::size_t soft_match(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
                        double sigma_m2, const IkcpOptions& options, Scratch& scratch, double& nearest_d2) {
+  return soft_match(model, x, Cs, color, sigma_m2,
+                    options.max_correspondence_distance * options.max_correspondence_distance, options, scratch,
+                    nearest_d2);
+}
+
+std::size_t soft_match(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
+                       double sigma_m2, double gate2, const IkcpOptions& options, Scratch& scratch,
+                       double& nearest_d2) {
+  const std::size_t found = model.tree.knn(x, scratch.index.size(), scratch.index.data(), scratch.d2.data());
+  return weigh_matches(model, x, Cs, color, sigma_m2, gate2, options, found, scratch, nearest_d2);
+}
+
+std::size_t weigh_matches(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
+                          double sigma_m2, double gate2, const IkcpOptions& options, std::size_t found,
+                          Scratch& scratch, double& nearest_d2) {
   nearest_d2 = std::numeric_limits<double>::infinity();
-  const std::size_t k = scratch.index.size();
-  const std::size_t found = model.tree.knn(x, k, scratch.index.data(), scratch.d2.data());
-  const double gate2 = options.max_correspondence_distance * options.max_correspondence_distance;
   const bool use_color = options.sigma_c > 0.0 && color != nullptr;
   const double inv_2sc2 = use_color ? 1.0 / (2.0 * options.sigma_c * options.sigma_c) : 0.0;
   std::size_t count = 0;
@@ -117,29 +130,92 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
   const TargetModel model(target, options);
   const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(options.k), target.size());
   const std::size_t n = source.size();
-  const double gate2 = options.max_correspondence_distance * options.max_correspondence_distance;
+  const double gate_min2 = options.max_correspondence_distance * options.max_correspondence_distance;
+  // Beyond τ Mahalanobis units the outlier component outweighs a candidate; the gate follows
+  // the annealed scale so that it never cuts what the mixture would still weigh (step 1).
+  const double tau = options.outlier_mahalanobis > 0.0 ? options.outlier_mahalanobis : 3.0;
+  const double gate_max2 = options.max_gate * options.max_gate;
+  // Rotations about the target centroid keep the 6×6 system well conditioned far from the origin.
+  const Vec3d anchor = centroid(target.points);
 
-  // Initial misalignment scale σ_m² (anneal): the mean squared nearest distance over the gated
-  // pairs, per axis.
+  // Initial misalignment scale σ_0² (anneal, step 2): the median squared distance of the
+  // source points to their nearest target point at the guess, ungated. The median ignores the
+  // non-overlapping part as long as the overlap is at least half the source.
   double sigma_m2 = 0.0;
   if (options.anneal) {
     const Mat3d R = T_guess.topLeftCorner<3, 3>();
     const Vec3d t = T_guess.topRightCorner<3, 1>();
-    const LinearSystem s = reduce_chunks<LinearSystem>(n, options.threads, [&](std::size_t i, LinearSystem& sum) {
-      std::size_t j = 0;
-      double d2 = 0.0;
-      if (model.tree.nearest(R * source.points[i] + t, j, d2) && d2 <= gate2) {
-        sum.squared_error += d2;
-        ++sum.inliers;
+    std::vector<double> d2(n, 0.0);
+    for_each_chunk(n, options.threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        std::size_t j = 0;
+        model.tree.nearest(R * source.points[i] + t, j, d2[i]);
       }
     });
-    sigma_m2 = s.inliers > 0 ? s.squared_error / (3.0 * static_cast<double>(s.inliers)) : gate2 / 9.0;
+    const auto mid = d2.begin() + static_cast<std::ptrdiff_t>(n / 2);
+    std::nth_element(d2.begin(), mid, d2.end());
+    // The annealed gate stops at max_gate: a local method's capture range; clouds farther
+    // apart than that fail instead of being matched across the room.
+    sigma_m2 = std::min(*mid, gate_max2 / (tau * tau));
   }
+  // Deterministic annealing (Granger & Pennec's multi-scale EM-ICP, Chui & Rangarajan): σ_m is
+  // never below σ_0·r^it. The EM estimate alone collapses early on partial overlap (the outlier
+  // component takes the far points, so the remaining residuals look small while the pose is
+  // still centimetres off); the floor keeps the basin wide until it has shrunk to nothing.
+  double floor2 = sigma_m2;
+  const double rate2 = options.anneal_rate * options.anneal_rate;
+  // Neighbour cache (exact, not an approximation): at its last query point x0 each source point
+  // kept its K + extra nearest targets and r, the distance of the last of them. Any other target
+  // is at least r − |x − x0| from the current x, so while the K-th nearest cached candidate is
+  // closer than that, the cached candidates contain the true K nearest and the tree is not asked
+  // again. Late iterations move points by far less than the candidates' spread.
+  const std::size_t kc = std::min(target.size(), k + k / 2 + 4);
+  std::vector<std::size_t> cache_index(n * kc);
+  std::vector<double> cache_r(n, -1.0);  // < 0: no query yet
+  std::vector<Vec3d> cache_x0(n);
+  const auto neighbours = [&](std::size_t i, const Vec3d& x, double gate2, Scratch& scratch, double* d2c) -> std::size_t {
+    std::size_t* idx = &cache_index[i * kc];
+    if (cache_r[i] >= 0.0) {
+      const double moved = (x - cache_x0[i]).norm();
+      for (std::size_t a = 0; a < kc; ++a) {
+        const Vec3d& q = target.points[idx[a]];
+        double d2 = 0.0;  // the KD-tree's metric, term by term
+        for (int dim = 0; dim < 3; ++dim) {
+          const double diff = x[dim] - q[dim];
+          d2 += diff * diff;
+        }
+        d2c[a] = d2;
+      }
+      for (std::size_t a = 1; a < kc; ++a)  // insertion sort by (distance, index), as the tree
+        for (std::size_t b = a; b > 0 && (d2c[b] < d2c[b - 1] || (d2c[b] == d2c[b - 1] && idx[b] < idx[b - 1])); --b) {
+          std::swap(d2c[b], d2c[b - 1]);
+          std::swap(idx[b], idx[b - 1]);
+        }
+      if (std::sqrt(d2c[k - 1]) + moved < cache_r[i] * (1.0 - 1e-9)) {
+        std::copy_n(idx, k, scratch.index.data());
+        std::copy_n(d2c, k, scratch.d2.data());
+        return k;
+      }
+      // Every target point is at least min(d_1, r − moved) away: beyond the gate there is no
+      // candidate at all, whichever the K nearest are (points outside the overlap).
+      const double lower = std::min(std::sqrt(d2c[0]), cache_r[i] - moved) * (1.0 - 1e-9);
+      if (lower > 0.0 && lower * lower > gate2) return 0;
+    }
+    const std::size_t found = model.tree.knn(x, kc, idx, d2c);
+    cache_x0[i] = x;
+    // kc ≤ target size, so the tree fills the list; when it holds the whole target it never goes stale.
+    cache_r[i] = found < kc ? -1.0 : kc < target.size() ? std::sqrt(d2c[kc - 1]) : std::numeric_limits<double>::infinity();
+    const std::size_t m = std::min(k, found);
+    std::copy_n(idx, m, scratch.index.data());
+    std::copy_n(d2c, m, scratch.d2.data());
+    return m;
+  };
 
   // E-step + linearisation at T; updates σ_m² for the next call (EM, docs/ikcp.md step 2).
   const auto linearize_all = [&](const Mat4d& T) {
     const Mat3d R = T.topLeftCorner<3, 3>();
     const Vec3d t = T.topRightCorner<3, 1>();
+    const double gate2 = std::max(gate_min2, std::min(gate_max2, tau * tau * sigma_m2));
     const IkcpSystem total = reduce_chunks<IkcpSystem>(n, options.threads, [&](std::size_t i, IkcpSystem& p) {
       thread_local std::unique_ptr<Scratch> scratch_of_thread;
       if (!scratch_of_thread || scratch_of_thread->index.size() != k) scratch_of_thread = std::make_unique<Scratch>(k);
@@ -148,19 +224,23 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
       const Mat3d Cs = R * source.covariances[i] * R.transpose();
       const Vec3f* color = options.sigma_c > 0.0 ? &source.colors[i] : nullptr;
       double nearest = 0.0;
-      const std::size_t m = soft_match(model, x, Cs, color, sigma_m2, options, scratch, nearest);
+      thread_local std::vector<double> d2c;
+      if (d2c.size() < kc) d2c.resize(kc);
+      const std::size_t found = neighbours(i, x, gate2, scratch, d2c.data());
+      const std::size_t m = weigh_matches(model, x, Cs, color, sigma_m2, gate2, options, found, scratch, nearest);
       if (m == 0) return;
       p.sys.squared_error += nearest;
       ++p.sys.inliers;
-      Eigen::Matrix<double, 3, 6> J;
-      J.leftCols<3>() = -skew(x);
-      J.rightCols<3>().setIdentity();
+      // All K residuals of point i share its Jacobian J = [−[x − c]× | I]: sum the weighted
+      // information A = Σ w S⁻¹ and gradient g = Σ w S⁻¹ e first, then H += Jᵀ A J, b += Jᵀ g.
+      Mat3d A = Mat3d::Zero();
+      Vec3d g = Vec3d::Zero();
       for (std::size_t a = 0; a < m; ++a) {
         const Match& mt = scratch.matches[a];
-        const Eigen::Matrix<double, 6, 3> JtW = mt.w * J.transpose() * mt.info;
-        p.sys.H.noalias() += JtW * J;
-        p.sys.b.noalias() += JtW * mt.e;
-        p.sys.cost += mt.w * mt.e.dot(mt.info * mt.e);
+        const Vec3d info_e = mt.info * mt.e;
+        A.noalias() += mt.w * mt.info;
+        g.noalias() += mt.w * info_e;
+        p.sys.cost += mt.w * mt.e.dot(info_e);
         // EM variance of the misalignment beyond the modelled sensor noise: along the target
         // normal when there is one, else isotropic.
         const Mat3d Sn = Cs + target.covariances[mt.j];
@@ -173,8 +253,18 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
         }
         p.var_den += mt.w;
       }
+      Eigen::Matrix<double, 3, 6> J;
+      J.leftCols<3>() = -skew(x - anchor);
+      J.rightCols<3>().setIdentity();
+      const Eigen::Matrix<double, 6, 3> JtA = J.transpose() * A;
+      p.sys.H.noalias() += JtA * J;
+      p.sys.b.noalias() += J.transpose() * g;
     });
-    if (options.anneal && total.var_den > 0.0) sigma_m2 = std::max(0.0, total.var_num / total.var_den);
+    if (options.anneal) {
+      floor2 *= rate2;
+      const double em = total.var_den > 0.0 ? std::max(0.0, total.var_num / total.var_den) : 0.0;
+      sigma_m2 = std::max(em, floor2);
+    }
     return total.sys;
   };
 
@@ -184,6 +274,7 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
   settings.options.translation_tolerance = options.translation_tolerance;
   settings.options.rotation_tolerance = options.rotation_tolerance;
   settings.options.threads = options.threads;
+  settings.anchor = anchor;
   result = optimize(n, T_guess, settings, linearize_all);
   if (result.status == "ok" && result.fitness * static_cast<double>(n) < 6.0) {
     result.status = "failed";
@@ -216,6 +307,8 @@ IkcpOptions ikcp_options(const std::string& name, const MethodParams& params) {
   reader.read("outlier_mahalanobis", o.outlier_mahalanobis);
   reader.read("surface_sigma", o.surface_sigma);
   reader.read("anneal", anneal);
+  reader.read("anneal_rate", o.anneal_rate);
+  reader.read("max_gate", o.max_gate);
   reader.read("max_correspondence_distance", o.max_correspondence_distance);
   reader.read("max_iterations", iters);
   reader.read("translation_tolerance", o.translation_tolerance);
@@ -226,6 +319,8 @@ IkcpOptions ikcp_options(const std::string& name, const MethodParams& params) {
   const std::string where = "method '" + name + "': ";
   if (k < 1 || k > 1000 || k != std::floor(k)) throw Error(where + "k must be an integer in [1, 1000]");
   if (anneal != 0.0 && anneal != 1.0) throw Error(where + "anneal must be 0 or 1");
+  if (!(o.anneal_rate >= 0.0 && o.anneal_rate < 1.0)) throw Error(where + "anneal_rate must be in [0, 1)");
+  if (!(o.max_gate > 0.0)) throw Error(where + "max_gate must be > 0");
   if (iters < 1 || iters != std::floor(iters) || iters > 1e6) throw Error(where + "max_iterations must be a positive integer");
   if (threads < 0 || threads != std::floor(threads)) throw Error(where + "threads must be a non-negative integer");
   if (!(o.max_correspondence_distance > 0)) throw Error(where + "max_correspondence_distance must be > 0");
@@ -244,6 +339,8 @@ nlohmann::json ikcp_parameters(const IkcpOptions& o) {
           {"outlier_mahalanobis", o.outlier_mahalanobis},
           {"surface_sigma", o.surface_sigma},
           {"anneal", o.anneal ? 1 : 0},
+          {"anneal_rate", o.anneal_rate},
+          {"max_gate", o.max_gate},
           {"max_correspondence_distance", o.max_correspondence_distance},
           {"max_iterations", o.max_iterations},
           {"translation_tolerance", o.translation_tolerance},

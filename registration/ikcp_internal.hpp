@@ -43,4 +43,16 @@ struct Scratch {
 std::size_t soft_match(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
                        double sigma_m2, const IkcpOptions& options, Scratch& scratch, double& nearest_d2);
 
+/// The weighting part of soft_match: scratch.index / scratch.d2 already hold the `found`
+/// nearest target points of x, sorted by (squared distance, index).
+std::size_t weigh_matches(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
+                          double sigma_m2, double gate2, const IkcpOptions& options, std::size_t found,
+                          Scratch& scratch, double& nearest_d2);
+
+/// As above with an explicit squared gate instead of options.max_correspondence_distance² (pose
+/// refinement widens the gate with the annealed σ_m, docs/ikcp.md step 1).
+std::size_t soft_match(const TargetModel& model, const Vec3d& x, const Mat3d& Cs, const Vec3f* color,
+                       double sigma_m2, double gate2, const IkcpOptions& options, Scratch& scratch,
+                       double& nearest_d2);
+
 }  // namespace synthreg::reg::ikcp_detail

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include <random>
 
 #include "synthreg/error.hpp"
 #include "synthreg/registration/cloud_from_view.hpp"
@@ -102,14 +103,14 @@ const Pair& pair() {
 
 }  // namespace
 
-// Disabled: the issue's acceptance (every local method from <= 10 deg / 0.2 m) is not met by
-// IKCP yet — it diverges on two of these three perturbations (up to ~8 deg, 0.58 m off).
-// Kept as the target to meet; see docs/ikcp.md "Known gaps" and the issue 5 note.
-TEST(Ikcp, DISABLED_ConvergesFromPerturbationsForwardInverseShifted) {
+// The issue's acceptance: from <= 10 deg / 0.2 m (rotations about the target camera, so scene
+// points move up to ~0.6 m) every preset converges to < 0.05 deg / 1 mm. Needs the annealed
+// gate and scale of docs/ikcp.md steps 1-2.
+TEST(Ikcp, ConvergesFromPerturbationsForwardInverseShifted) {
   const Pair& p = pair();
   const std::vector<Mat4d> perturbations = {pose(10 * kDeg, 0, 0, Vec3d(0.2, 0, 0)), pose(0, -7 * kDeg, 5 * kDeg, Vec3d(0, 0.1, -0.15)),
                                             pose(-4 * kDeg, 6 * kDeg, -6 * kDeg, Vec3d(-0.1, -0.1, 0.1))};
-  for (int k : {10}) {
+  for (int k : {1, 5, 10}) {
     const IkcpOptions o = fast_options(k);
     for (const Mat4d& dT : perturbations) {
       // Forward.
@@ -125,13 +126,32 @@ TEST(Ikcp, DISABLED_ConvergesFromPerturbationsForwardInverseShifted) {
       EXPECT_LT(rre_deg(r.T_target_source, T_inv), 0.05) << "inverse k=" << k;
       EXPECT_LT(rte_m(r.T_target_source, T_inv), 1e-3) << "inverse k=" << k;
     }
-    // Shifted: the whole target moved far away (1 km); the estimate moves with it.
+    // Shifted: the whole target moved far away (1 km); the problem, guess included, moves with
+    // it (shift · dT · T_gt: the same perturbation about the shifted target frame; dT · shift
+    // would rotate about a point 1 km away, ~120 m of initial error).
     const Mat4d shift = pose(0, 0, 0, Vec3d(1000.0, -500.0, 250.0));
     const Cloud far_target = transformed(p.target, shift);
-    const RegistrationResult r = ikcp_align(p.source, far_target, perturbations[1] * shift * p.T_gt, o);
+    const RegistrationResult r = ikcp_align(p.source, far_target, shift * perturbations[1] * p.T_gt, o);
     ASSERT_EQ(r.status, "ok") << r.reason;
     EXPECT_LT(rre_deg(r.T_target_source, shift * p.T_gt), 0.05) << "shifted k=" << k;
     EXPECT_LT(rte_m(r.T_target_source, shift * p.T_gt), 1e-3) << "shifted k=" << k;
+  }
+}
+
+TEST(Ikcp, ConvergesFromOtherLargePerturbations) {
+  // Other directions than the acceptance test's (fixed seed, 10° about a random axis, 0.2 m in
+  // a random direction), so the schedule is not fitted to those three.
+  const Pair& p = pair();
+  std::mt19937 rng(20261217);
+  std::normal_distribution<double> g;
+  for (int trial = 0; trial < 3; ++trial) {
+    const Vec3d axis = Vec3d(g(rng), g(rng), g(rng)).normalized();
+    const Vec3d t = Vec3d(g(rng), g(rng), g(rng)).normalized() * 0.2;
+    const Mat4d dT = make_pose(Eigen::AngleAxisd(10 * kDeg, axis).toRotationMatrix(), t);
+    const RegistrationResult r = ikcp_align(p.source, p.target, dT * p.T_gt, fast_options(10));
+    ASSERT_EQ(r.status, "ok") << r.reason;
+    EXPECT_LT(rre_deg(r.T_target_source, p.T_gt), 0.05) << "trial " << trial;
+    EXPECT_LT(rte_m(r.T_target_source, p.T_gt), 1e-3) << "trial " << trial;
   }
 }
 
@@ -169,9 +189,8 @@ Mat4d reference_gicp(const Cloud& source, const Cloud& target, Mat4d T, double g
 
 }  // namespace
 
+
 TEST(Ikcp, K1AndK5ConvergeFromModeratePerturbations) {
-  // K = 1 and K = 5 have narrower basins than K = 10: from 10° / 0.2 m they do not reliably
-  // converge on this scene (a known gap, docs/ikcp.md); from 3° / 5 cm they do.
   const Pair& p = pair();
   for (int k : {1, 5})
   for (const Mat4d& dT : {pose(3 * kDeg, 0, 0, Vec3d(0.05, 0, 0)), pose(0, -2 * kDeg, 2 * kDeg, Vec3d(0, 0.03, -0.04))}) {

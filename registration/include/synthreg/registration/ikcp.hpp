@@ -17,11 +17,13 @@ struct IkcpOptions {
   double outlier_mahalanobis = 3.0;      ///< outlier density = exp(−τ²/2); <= 0: no outlier component
   double surface_sigma = 0.01;           ///< m; in-plane std of the target's local planar covariance; 0 = off
   bool anneal = true;                    ///< add the EM misalignment variance σ_m² I to S_ij
-  double max_correspondence_distance = 0.1;  ///< m; neighbours farther away are not candidates
-  int max_iterations = 60;
+  double anneal_rate = 0.7;              ///< σ_m ≥ σ_0·rate^iteration (deterministic annealing floor); 0 = EM only
+  double max_correspondence_distance = 0.1;  ///< m; the gate's floor: max(this, τ σ_m), see docs/ikcp.md step 1
+  double max_gate = 1.0;                 ///< m; the annealed gate's ceiling (capture range)
+  int max_iterations = 120;  // annealing from a 10° start plus the slow final EM phase need more than 60 (docs/ikcp.md)
   double translation_tolerance = 1e-7;   ///< m (tight: under annealing a small step is not yet convergence)
   double rotation_tolerance = 1e-7;      ///< rad
-  double voxel_size = 0.01;              ///< m; what regrun downsamples to before align (0 = none)
+  double voxel_size = 0.02;              ///< m; what regrun downsamples to before align (0 = none)
   int threads = 0;                       ///< 0 = all available
 };
 
