@@ -93,7 +93,9 @@ void BM_Registration(benchmark::State& state, const std::string& method) {
   const auto n = static_cast<std::size_t>(state.range(0));
   const int threads = static_cast<int>(state.range(1));
   const Pair& p = pair(n);
+  // One fixed gate, no coarse-to-fine schedule: the same work as Open3D's single-stage ICP.
   const auto reg = make_registration(method, {{"max_correspondence_distance", "0.05"},
+                                              {"coarse_correspondence_distance", "0"},
                                               {"max_iterations", "30"},
                                               {"translation_tolerance", "0"},
                                               {"rotation_tolerance", "0"},

@@ -40,13 +40,17 @@ struct Color6dGicpFactor {
 class Color6dGicp final : public Registration {
  public:
   explicit Color6dGicp(const MethodParams& params) {
-    settings_ = read_settings("color6d_gicp", params, {}, {{"color_weight", &color_weight_}});
+    std::vector<NumericParam> extra = schedule_params(schedule_);
+    extra.push_back({"color_weight", &color_weight_});
+    settings_ = read_settings("color6d_gicp", params, {}, extra);
+    check_schedule("color6d_gicp", schedule_);
     if (!(color_weight_ >= 0.0)) throw Error("method 'color6d_gicp': color_weight must not be negative");
   }
   [[nodiscard]] std::string name() const override { return "color6d_gicp"; }
   [[nodiscard]] nlohmann::json parameters() const override {
     nlohmann::json j = settings_json(settings_);
     j["color_weight"] = color_weight_;
+    schedule_json(schedule_, j);
     return j;
   }
   [[nodiscard]] CloudNeeds needs() const override {
@@ -67,10 +71,12 @@ class Color6dGicp final : public Registration {
       const ColorKdTree tree(target, color_weight_);
       SolverSettings settings = settings_;
       settings.anchor = centroid(target.points);
-      const RegistrationOptions& o = settings.options;
-      const Color6dGicpFactor factor{source, target, tree, o, settings.anchor,
-                                     o.max_correspondence_distance * o.max_correspondence_distance};
-      return optimize(source.size(), T_guess, settings, linearizer(factor, source.size(), o.threads));
+      return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
+        const RegistrationOptions& o = stage.options;
+        const Color6dGicpFactor factor{source, target, tree, o, stage.anchor,
+                                       o.max_correspondence_distance * o.max_correspondence_distance};
+        return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
+      });
     } catch (const std::exception& e) {
       return failed_result(T_guess, std::string("exception: ") + e.what());
     }
@@ -78,6 +84,7 @@ class Color6dGicp final : public Registration {
 
  private:
   SolverSettings settings_;
+  DistanceSchedule schedule_;
   double color_weight_ = 0.05;  ///< m per unit colour
 };
 

@@ -17,13 +17,19 @@ namespace {
 class Color6dIcp final : public Registration {
  public:
   explicit Color6dIcp(const MethodParams& params) {
-    settings_ = read_settings("color6d_icp", params, {}, {{"color_weight", &color_weight_}});
+    std::vector<NumericParam> extra = schedule_params(schedule_);
+    extra.push_back({"color_weight", &color_weight_});
+    SolverSettings preset;
+    preset.options.max_iterations = 100;  // point-to-point step, as icp_p2p
+    settings_ = read_settings("color6d_icp", params, preset, extra);
+    check_schedule("color6d_icp", schedule_);
     if (!(color_weight_ >= 0.0)) throw Error("method 'color6d_icp': color_weight must not be negative");
   }
   [[nodiscard]] std::string name() const override { return "color6d_icp"; }
   [[nodiscard]] nlohmann::json parameters() const override {
     nlohmann::json j = settings_json(settings_);
     j["color_weight"] = color_weight_;
+    schedule_json(schedule_, j);
     return j;
   }
   [[nodiscard]] CloudNeeds needs() const override {
@@ -40,23 +46,25 @@ class Color6dIcp final : public Registration {
     try {
       const ColorKdTree tree(target, color_weight_);
       const Vec3d anchor = centroid(target.points);
-      const RegistrationOptions& o = settings_.options;
-      const double max_d2 = o.max_correspondence_distance * o.max_correspondence_distance;
-      auto sum_pairs = [&](const Mat4d& T) {
-        const Mat3d R = rotation_of(T);
-        const Vec3d t = translation_of(T);
-        return reduce_chunks<PointPairSums>(source.size(), o.threads, [&](std::size_t i, PointPairSums& sum) {
-          const Vec3d p = R * source.points[i] + t;
-          std::size_t j = 0;
-          double d6 = 0.0;
-          if (!tree.nearest(p, source.colors[i], j, d6)) return;
-          const double d2 = (p - target.points[j]).squaredNorm();
-          if (d2 > max_d2) return;
-          const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));
-          sum.add(p - anchor, target.points[j] - anchor, w, d2);
-        });
-      };
-      return optimize_closed_form(source.size(), T_guess, settings_, anchor, sum_pairs);
+      return run_schedule(settings_, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
+        const RegistrationOptions& o = stage.options;
+        const double max_d2 = o.max_correspondence_distance * o.max_correspondence_distance;
+        auto sum_pairs = [&](const Mat4d& T) {
+          const Mat3d R = rotation_of(T);
+          const Vec3d t = translation_of(T);
+          return reduce_chunks<PointPairSums>(source.size(), o.threads, [&](std::size_t i, PointPairSums& sum) {
+            const Vec3d p = R * source.points[i] + t;
+            std::size_t j = 0;
+            double d6 = 0.0;
+            if (!tree.nearest(p, source.colors[i], j, d6)) return;
+            const double d2 = (p - target.points[j]).squaredNorm();
+            if (d2 > max_d2) return;
+            const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));
+            sum.add(p - anchor, target.points[j] - anchor, w, d2);
+          });
+        };
+        return optimize_closed_form(source.size(), T0, stage, anchor, sum_pairs);
+      });
     } catch (const std::exception& e) {
       return failed_result(T_guess, std::string("exception: ") + e.what());
     }
@@ -64,6 +72,7 @@ class Color6dIcp final : public Registration {
 
  private:
   SolverSettings settings_;
+  DistanceSchedule schedule_;
   double color_weight_ = 0.05;  ///< m per unit colour: a full colour step counts as 5 cm
 };
 

@@ -109,10 +109,14 @@ struct ColoredFactor {
 class ColorIcp final : public Registration {
  public:
   explicit ColorIcp(const MethodParams& params) {
-    settings_ = read_settings("color_icp", params, {},
-                              {{"lambda_geometric", &lambda_geometric_},
-                               {"gradient_radius_factor", &gradient_radius_factor_},
-                               {"gradient_max_nn", &gradient_max_nn_, true}});
+    std::vector<NumericParam> extra = schedule_params(schedule_);
+    extra.push_back({"lambda_geometric", &lambda_geometric_});
+    extra.push_back({"gradient_radius_factor", &gradient_radius_factor_});
+    extra.push_back({"gradient_max_nn", &gradient_max_nn_, true});
+    extra.push_back({"geometric_warmup", &geometric_warmup_, true});
+    settings_ = read_settings("color_icp", params, {}, extra);
+    check_schedule("color_icp", schedule_);
+    if (geometric_warmup_ > 1) throw Error("method 'color_icp': geometric_warmup must be 0 or 1");
     if (!(lambda_geometric_ >= 0.0 && lambda_geometric_ <= 1.0))
       throw Error("method 'color_icp': lambda_geometric must be in [0, 1]");
     if (gradient_max_nn_ < 4) throw Error("method 'color_icp': gradient_max_nn must be at least 4");
@@ -123,6 +127,8 @@ class ColorIcp final : public Registration {
     j["lambda_geometric"] = lambda_geometric_;
     j["gradient_radius_factor"] = gradient_radius_factor_;
     j["gradient_max_nn"] = static_cast<int>(gradient_max_nn_);
+    j["geometric_warmup"] = static_cast<int>(geometric_warmup_);
+    schedule_json(schedule_, j);
     return j;
   }
   [[nodiscard]] CloudNeeds needs() const override {
@@ -141,19 +147,32 @@ class ColorIcp final : public Registration {
       const KdTree tree(target.points);
       SolverSettings settings = settings_;
       settings.anchor = centroid(target.points);
-      const RegistrationOptions& o = settings.options;
-      const std::vector<Vec3d> gradients = color_gradients(
-          target, tree, gradient_radius_factor_ * o.max_correspondence_distance, static_cast<std::size_t>(gradient_max_nn_));
-      const ColoredFactor factor{source,
-                                 target,
-                                 tree,
-                                 gradients,
-                                 o,
-                                 settings.anchor,
-                                 o.max_correspondence_distance * o.max_correspondence_distance,
-                                 std::sqrt(lambda_geometric_),
-                                 std::sqrt(1.0 - lambda_geometric_)};
-      return optimize(source.size(), T_guess, settings, linearizer(factor, source.size(), o.threads));
+      std::vector<Vec3d> gradients;
+      double gradient_radius = -1.0;
+      return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool last) {
+        const RegistrationOptions& o = stage.options;
+        // Geometric warm-up: before the final stage the photometric term is left out (σ = 1,
+        // point-to-plane). The intensity model C_q(u) = C(q) + d_qᵀ(u − q) is a first-order
+        // expansion valid within a texture feature of q; far from convergence it pulls matches
+        // toward texture edges that are the wrong ones (docs/registration.md).
+        const double sigma = (geometric_warmup_ > 0 && !last) ? 1.0 : lambda_geometric_;
+        const double radius = gradient_radius_factor_ * o.max_correspondence_distance;
+        if (sigma < 1.0 && radius != gradient_radius) {
+          gradients = color_gradients(target, tree, radius, static_cast<std::size_t>(gradient_max_nn_));
+          gradient_radius = radius;
+        }
+        if (gradients.empty()) gradients.assign(target.size(), Vec3d::Zero());
+        const ColoredFactor factor{source,
+                                   target,
+                                   tree,
+                                   gradients,
+                                   o,
+                                   stage.anchor,
+                                   o.max_correspondence_distance * o.max_correspondence_distance,
+                                   std::sqrt(sigma),
+                                   std::sqrt(1.0 - sigma)};
+        return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
+      });
     } catch (const std::exception& e) {
       return failed_result(T_guess, std::string("exception: ") + e.what());
     }
@@ -161,6 +180,8 @@ class ColorIcp final : public Registration {
 
  private:
   SolverSettings settings_;
+  DistanceSchedule schedule_;
+  double geometric_warmup_ = 1;           ///< 1: stages before the last are point-to-plane
   double lambda_geometric_ = 0.968;       ///< σ, Open3D's default
   double gradient_radius_factor_ = 2.0;   ///< gradient neighbourhood radius / max distance (Open3D: 2)
   double gradient_max_nn_ = 30;           ///< Open3D: 30

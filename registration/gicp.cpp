@@ -35,9 +35,16 @@ struct GicpFactor {
 
 class Gicp final : public Registration {
  public:
-  explicit Gicp(const MethodParams& params) : settings_(read_settings("gicp", params, {})) {}
+  explicit Gicp(const MethodParams& params) {
+    settings_ = read_settings("gicp", params, {}, schedule_params(schedule_));
+    check_schedule("gicp", schedule_);
+  }
   [[nodiscard]] std::string name() const override { return "gicp"; }
-  [[nodiscard]] nlohmann::json parameters() const override { return settings_json(settings_); }
+  [[nodiscard]] nlohmann::json parameters() const override {
+    nlohmann::json j = settings_json(settings_);
+    schedule_json(schedule_, j);
+    return j;
+  }
   [[nodiscard]] CloudNeeds needs() const override {
     CloudNeeds n;
     n.covariances = true;
@@ -52,14 +59,17 @@ class Gicp final : public Registration {
     const KdTree tree(target.points);
     SolverSettings settings = settings_;
     settings.anchor = centroid(target.points);
-    const RegistrationOptions& o = settings.options;
-    const GicpFactor factor{source, target, tree, o, settings.anchor,
-                            o.max_correspondence_distance * o.max_correspondence_distance};
-    return optimize(source.size(), T_guess, settings, linearizer(factor, source.size(), o.threads));
+    return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
+      const RegistrationOptions& o = stage.options;
+      const GicpFactor factor{source, target, tree, o, stage.anchor,
+                              o.max_correspondence_distance * o.max_correspondence_distance};
+      return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
+    });
   }
 
  private:
   SolverSettings settings_;
+  DistanceSchedule schedule_;
 };
 
 }  // namespace

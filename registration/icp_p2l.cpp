@@ -40,9 +40,16 @@ struct PointToPlaneFactor {
 
 class IcpPointToPlane final : public Registration {
  public:
-  explicit IcpPointToPlane(const MethodParams& params) : settings_(read_settings("icp_p2l", params, {})) {}
+  explicit IcpPointToPlane(const MethodParams& params) {
+    settings_ = read_settings("icp_p2l", params, {}, schedule_params(schedule_));
+    check_schedule("icp_p2l", schedule_);
+  }
   [[nodiscard]] std::string name() const override { return "icp_p2l"; }
-  [[nodiscard]] nlohmann::json parameters() const override { return settings_json(settings_); }
+  [[nodiscard]] nlohmann::json parameters() const override {
+    nlohmann::json j = settings_json(settings_);
+    schedule_json(schedule_, j);
+    return j;
+  }
   [[nodiscard]] CloudNeeds needs() const override {
     CloudNeeds n;
     n.normals = true;
@@ -56,14 +63,17 @@ class IcpPointToPlane final : public Registration {
     const KdTree tree(target.points);
     SolverSettings settings = settings_;
     settings.anchor = centroid(target.points);
-    const RegistrationOptions& o = settings.options;
-    const PointToPlaneFactor factor{source, target, tree, o, settings.anchor,
-                                    o.max_correspondence_distance * o.max_correspondence_distance};
-    return optimize(source.size(), T_guess, settings, linearizer(factor, source.size(), o.threads));
+    return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
+      const RegistrationOptions& o = stage.options;
+      const PointToPlaneFactor factor{source, target, tree, o, stage.anchor,
+                                      o.max_correspondence_distance * o.max_correspondence_distance};
+      return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
+    });
   }
 
  private:
   SolverSettings settings_;
+  DistanceSchedule schedule_;
 };
 
 }  // namespace

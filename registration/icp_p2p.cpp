@@ -12,9 +12,16 @@ namespace {
 
 class IcpPointToPoint final : public Registration {
  public:
-  explicit IcpPointToPoint(const MethodParams& params) : settings_(read_settings("icp_p2p", params, {})) {}
+  explicit IcpPointToPoint(const MethodParams& params) {
+    settings_ = read_settings("icp_p2p", params, preset(), schedule_params(schedule_));
+    check_schedule("icp_p2p", schedule_);
+  }
   [[nodiscard]] std::string name() const override { return "icp_p2p"; }
-  [[nodiscard]] nlohmann::json parameters() const override { return settings_json(settings_); }
+  [[nodiscard]] nlohmann::json parameters() const override {
+    nlohmann::json j = settings_json(settings_);
+    schedule_json(schedule_, j);
+    return j;
+  }
   [[nodiscard]] CloudNeeds needs() const override { return {}; }
 
   [[nodiscard]] RegistrationResult align(const Cloud& source, const Cloud& target, const Mat4d& T_guess) const override {
@@ -22,25 +29,36 @@ class IcpPointToPoint final : public Registration {
     if (auto why = check_cloud(target, "target", 3); !why.empty()) return failed_result(T_guess, why);
     const KdTree tree(target.points);
     const Vec3d anchor = centroid(target.points);
-    const RegistrationOptions& o = settings_.options;
-    const double max_d2 = o.max_correspondence_distance * o.max_correspondence_distance;
-    auto sum_pairs = [&](const Mat4d& T) {
-      const Mat3d R = rotation_of(T);
-      const Vec3d t = translation_of(T);
-      return reduce_chunks<PointPairSums>(source.size(), o.threads, [&](std::size_t i, PointPairSums& sum) {
-        const Vec3d p = R * source.points[i] + t;
-        std::size_t j = 0;
-        double d2 = 0.0;
-        if (!tree.nearest(p, j, d2) || d2 > max_d2) return;
-        const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));
-        sum.add(p - anchor, target.points[j] - anchor, w, d2);
-      });
-    };
-    return optimize_closed_form(source.size(), T_guess, settings_, anchor, sum_pairs);
+    return run_schedule(settings_, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
+      const RegistrationOptions& o = stage.options;
+      const double max_d2 = o.max_correspondence_distance * o.max_correspondence_distance;
+      auto sum_pairs = [&](const Mat4d& T) {
+        const Mat3d R = rotation_of(T);
+        const Vec3d t = translation_of(T);
+        return reduce_chunks<PointPairSums>(source.size(), o.threads, [&](std::size_t i, PointPairSums& sum) {
+          const Vec3d p = R * source.points[i] + t;
+          std::size_t j = 0;
+          double d2 = 0.0;
+          if (!tree.nearest(p, j, d2) || d2 > max_d2) return;
+          const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));
+          sum.add(p - anchor, target.points[j] - anchor, w, d2);
+        });
+      };
+      return optimize_closed_form(source.size(), T0, stage, anchor, sum_pairs);
+    });
   }
 
  private:
+  /// Point-to-point converges linearly, and slowly along directions only a few features constrain
+  /// (a floor sliding under a wall): it gets more iterations per stage than the Gauss–Newton
+  /// methods (docs/registration.md "Defaults").
+  static SolverSettings preset() {
+    SolverSettings s;
+    s.options.max_iterations = 100;
+    return s;
+  }
   SolverSettings settings_;
+  DistanceSchedule schedule_;
 };
 
 }  // namespace

@@ -2,6 +2,7 @@
 // What the built-in methods share besides the solver: reading their key=value parameters over
 // a preset, writing them back as JSON, and the factory of each method (for registry.cpp).
 // Private to registration/.
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -27,6 +28,37 @@ struct NumericParam {
 /// Throws synthreg::Error naming `method` for an unknown key or a bad value.
 SolverSettings read_settings(const std::string& method, const MethodParams& params, SolverSettings preset,
                              const std::vector<NumericParam>& extra = {});
+
+/// Coarse-to-fine schedule of the correspondence distance (docs/registration.md
+/// "Correspondence-distance schedule"). Stage k matches within d_k = max(coarse · factor^k, fine),
+/// fine = max_correspondence_distance; the last stage is the one at `fine`. Each stage runs the
+/// method's own iteration (up to max_iterations, stopping on the increment tolerances) from the
+/// previous stage's pose. coarse <= fine means one stage at `fine` (Open3D's single-distance ICP).
+struct DistanceSchedule {
+  double coarse = 0.5;  ///< m; reaches the farthest point of a 10° / 0.2 m misplacement of a room-sized view
+  double factor = 0.5;  ///< d_{k+1} / d_k
+};
+
+/// The schedule's keys (coarse_correspondence_distance, distance_factor_per_stage) for read_settings' `extra`.
+[[nodiscard]] std::vector<NumericParam> schedule_params(DistanceSchedule& schedule);
+/// Checks the schedule read by read_settings; throws synthreg::Error naming `method`.
+void check_schedule(const std::string& method, const DistanceSchedule& schedule);
+/// Writes the schedule's keys into a method's parameter JSON.
+void schedule_json(const DistanceSchedule& schedule, nlohmann::json& j);
+/// The stage distances, coarse to fine; the last is `fine`.
+[[nodiscard]] std::vector<double> stage_distances(const DistanceSchedule& schedule, double fine);
+
+/// One stage of a method: align from `T_guess` with `settings` (whose
+/// max_correspondence_distance is the stage's) and `stage` (0 = coarsest, `last` = final).
+using StageFunction =
+    std::function<RegistrationResult(const SolverSettings& settings, const Mat4d& T_guess, std::size_t stage, bool last)>;
+
+/// Runs `run_stage` over the schedule's stages. The log runs on across stages (iteration numbers
+/// continue), `iterations` is the total; status, converged, rmse and fitness are the last stage's.
+/// A stage that fails before the last is skipped (its pose is not used: e.g. no correspondences
+/// at that distance), so the last stage decides the status.
+[[nodiscard]] RegistrationResult run_schedule(const SolverSettings& settings, const DistanceSchedule& schedule,
+                                              const Mat4d& T_guess, const StageFunction& run_stage);
 
 /// The common options as written to method.json.
 [[nodiscard]] nlohmann::json settings_json(const SolverSettings& settings);

@@ -75,6 +75,7 @@ class MultiscaleIcp final : public Registration {
         const RegistrationOptions& o = settings_.options;
         set("max_correspondence_distance", distance_factor_ * (voxel_[k] > 0.0 ? voxel_[k] : 0.01));
         set("max_iterations", iterations_[k]);
+        set("coarse_correspondence_distance", 0.0);  // the levels are this method's own schedule
         set("translation_tolerance", o.translation_tolerance);
         set("rotation_tolerance", o.rotation_tolerance);
         set("kernel_scale", o.kernel_scale);

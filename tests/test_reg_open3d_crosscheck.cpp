@@ -103,7 +103,9 @@ class RegOpen3d : public ::testing::Test {
     char dist[32];
     std::snprintf(dist, sizeof dist, "%.17g", max_dist);
     const RegistrationResult ours =
+        // One distance, as Open3D: our default coarse-to-fine schedule is switched off.
         make_registration(method, {{"max_correspondence_distance", dist}, {"max_iterations", "200"},
+                                   {"coarse_correspondence_distance", "0"},
                                    {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}})
             ->align(source, target, T_guess);
     ASSERT_EQ(ours.status, "ok") << ours.reason;
