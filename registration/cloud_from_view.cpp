@@ -4,13 +4,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <limits>
 #include <numeric>
 #include <string>
 
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/ply.hpp"
+#include "synthreg/scan_ply.hpp"
 #include "synthreg/registration/preprocess.hpp"
 
 namespace synthreg::reg {
@@ -92,10 +95,114 @@ DepthNoise dataset_depth_noise(const Dataset& dataset) {
 }
 
 Cloud cloud_from_view(const Dataset& dataset, std::size_t view) {
+  if (!dataset.view(view).scan.empty()) return cloud_from_scan(dataset, view);
   const std::vector<float> depth = read_measured_depth(dataset, view);
   std::vector<std::uint8_t> rgb;
   if (!dataset.view(view).rgb.empty()) rgb = read_color(dataset, view);
   return cloud_from_depth(depth, rgb, dataset.intrinsics, dataset_depth_noise(dataset));
+}
+
+namespace {
+
+/// The sensor block (model + parameters) of scan view `view`: the manifest's `sensor`, or its
+/// `cross_sensor` when the view names that model.
+const nlohmann::json& scan_sensor(const Dataset& dataset, std::size_t view) {
+  const nlohmann::json& m = dataset.manifest;
+  const std::string where = (dataset.root / "dataset.json").string();
+  std::string model;
+  if (m.contains("views") && m.at("views").size() > view && m.at("views")[view].contains("sensor"))
+    model = m.at("views")[view].at("sensor").get<std::string>();
+  if (m.contains("cross_sensor") && m.at("cross_sensor").value("model", std::string()) == model) return m.at("cross_sensor");
+  if (!m.contains("sensor")) throw Error(where + ": missing field 'sensor'");
+  return m.at("sensor");
+}
+
+double sensor_number(const nlohmann::json& sensor, const char* key, const std::string& where) {
+  if (!sensor.contains("parameters") || !sensor.at("parameters").contains(key) || !sensor.at("parameters").at(key).is_number())
+    throw Error(where + ": sensor parameters lack the number '" + key + "'");
+  return sensor.at("parameters").at(key).get<double>();
+}
+
+}  // namespace
+
+Cloud cloud_from_scan(const Dataset& dataset, std::size_t view) {
+  const DatasetView& v = dataset.view(view);
+  if (v.scan.empty()) throw Error("view " + std::to_string(view) + " has no scan file");
+  const std::string where = (dataset.root / "dataset.json").string() + ": views[" + std::to_string(view) + "]";
+  const nlohmann::json& sensor = scan_sensor(dataset, view);
+  const double sigma_r = sensor_number(sensor, "range_sigma", where);
+  const double half_divergence = 0.5e-3 * sensor_number(sensor, "divergence_mrad", where);
+  const Scan scan = read_scan_ply(v.scan);
+  Cloud cloud;
+  cloud.points.reserve(scan.points.size());
+  cloud.intensities.reserve(scan.points.size());
+  cloud.covariances.reserve(scan.points.size());
+  for (const ScanPoint& sp : scan.points) {
+    const Vec3d p = sp.point.cast<double>();
+    const double r = p.norm();
+    if (!(r > 0.0) || !p.allFinite()) continue;
+    cloud.points.push_back(p);
+    cloud.intensities.push_back(sp.intensity);
+    const Vec3d d = p / r;
+    const double lateral = std::max(r * half_divergence, 1e-6);
+    const Mat3d dd = d * d.transpose();
+    cloud.covariances.push_back(sigma_r * sigma_r * dd + lateral * lateral * (Mat3d::Identity() - dd));
+  }
+  return cloud;
+}
+
+bool is_scan_dataset(const std::filesystem::path& dir) {
+  const std::filesystem::path file = dir / "dataset.json";
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return false;
+  try {
+    const nlohmann::json m = nlohmann::json::parse(in);
+    return m.is_object() && m.value("output", std::string()) == "scan";
+  } catch (const std::exception&) {
+    return false;  // open_dataset reports the broken file
+  }
+}
+
+Dataset open_any_dataset(const std::filesystem::path& dir) {
+  if (!is_scan_dataset(dir)) return open_dataset(dir);
+  const std::filesystem::path file = dir / "dataset.json";
+  const std::string where = file.string();
+  std::ifstream in(file, std::ios::binary);
+  Dataset d;
+  d.root = dir;
+  try {
+    d.manifest = nlohmann::json::parse(in);
+  } catch (const std::exception& e) {
+    throw Error(where + ": not JSON: " + e.what());
+  }
+  const nlohmann::json& m = d.manifest;
+  if (m.value("format_version", 0.0) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
+  if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = m.at("sensor").value("model", std::string());
+  if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = m.at("scene").value("sha256", std::string());
+  if (!m.contains("views") || !m.at("views").is_array()) throw Error(where + ": field 'views' is missing or not an array");
+  const nlohmann::json& views = m.at("views");
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    const std::string vw = where + ": views[" + std::to_string(i) + "]";
+    const nlohmann::json& v = views[i];
+    if (!v.contains("index") || v.at("index") != i) throw Error(vw + ": field 'index' is not " + std::to_string(i));
+    if (!v.contains("T_world_sensor") || !v.at("T_world_sensor").is_array() || v.at("T_world_sensor").size() != 16)
+      throw Error(vw + ": field 'T_world_sensor' is not 16 numbers");
+    DatasetView view;
+    view.index = i;
+    for (std::size_t e = 0; e < 16; ++e) {
+      const nlohmann::json& x = v.at("T_world_sensor")[e];
+      if (!x.is_number() || !std::isfinite(x.get<double>()))
+        throw Error(vw + ": T_world_sensor[" + std::to_string(e) + "] is not a finite number");
+      view.T_world_camera(static_cast<int>(e / 4), static_cast<int>(e % 4)) = x.get<double>();
+    }
+    const Mat3d R = view.T_world_camera.topLeftCorner<3, 3>();
+    if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+      throw Error(vw + ": T_world_sensor is not a rigid transform");
+    if (!v.contains("scan") || !v.at("scan").is_string()) throw Error(vw + ": field 'scan' is missing");
+    view.scan = dir / v.at("scan").get<std::string>();
+    d.views.push_back(std::move(view));
+  }
+  return d;
 }
 
 Cloud cloud_from_ply(const std::filesystem::path& path) {
@@ -149,8 +256,89 @@ Cloud voxel_select(const Cloud& cloud, double voxel) {
   return select(cloud, kept);
 }
 
+nlohmann::json ViewPreprocess::to_json() const {
+  nlohmann::json j = {{"max_range", max_range}, {"noise_filter", noise_filter}, {"sor_neighbors", sor_neighbors},
+                      {"sor_std_ratio", sor_std_ratio}, {"voxel_size", voxel_size}};
+  if (noise_filter)
+    j["noise"] = {{"radius", noise.radius}, {"k", noise.k}, {"relative", noise.relative}, {"error", noise.error},
+                  {"remove_isolated", noise.remove_isolated}};
+  j["order"] = "max_range crop, noise filter, statistical outlier removal, voxel downsampling, then the method's needs";
+  return j;
+}
+
+ViewPreprocess take_view_preprocess(const std::string& method, MethodParams& params) {
+  const std::string prefix = "preprocess.";
+  MethodParams pre;
+  for (auto it = params.begin(); it != params.end();) {
+    if (it->first.rfind(prefix, 0) == 0) {
+      pre[it->first.substr(prefix.size())] = it->second;
+      it = params.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  ViewPreprocess p;
+  if (pre.empty()) return p;
+  const std::string owner = "method '" + method + "' preprocess";
+  ParamReader reader(owner, pre);
+  double noise_filter = 0, relative = 1, remove_isolated = 1, k = p.noise.k, sor = 0;
+  bool noise_key = false;
+  for (const char* key : {"noise_radius", "noise_k", "noise_error", "noise_relative", "noise_remove_isolated"})
+    noise_key = noise_key || pre.count(key) > 0;
+  reader.read("max_range", p.max_range);
+  reader.read("noise_filter", noise_filter);
+  reader.read("noise_radius", p.noise.radius);
+  reader.read("noise_k", k);
+  reader.read("noise_error", p.noise.error);
+  reader.read("noise_relative", relative);
+  reader.read("noise_remove_isolated", remove_isolated);
+  reader.read("sor_neighbors", sor);
+  reader.read("sor_std_ratio", p.sor_std_ratio);
+  reader.read("voxel_size", p.voxel_size);
+  reader.finish();
+  auto flag = [&](const char* key, double v) {
+    if (v != 0.0 && v != 1.0) throw Error(owner + ": " + key + " must be 0 or 1");
+    return v == 1.0;
+  };
+  p.noise_filter = flag("noise_filter", noise_filter) || (noise_key && !pre.count("noise_filter"));
+  p.noise.relative = flag("noise_relative", relative);
+  p.noise.remove_isolated = flag("noise_remove_isolated", remove_isolated);
+  if (k != std::floor(k) || k < 1 || k > 10000) throw Error(owner + ": noise_k must be an integer in [1, 10000]");
+  if (sor != std::floor(sor) || sor < 0 || sor > 10000) throw Error(owner + ": sor_neighbors must be an integer in [0, 10000]");
+  p.noise.k = static_cast<int>(k);
+  p.sor_neighbors = static_cast<int>(sor);
+  if (!(p.max_range >= 0.0) || !(p.noise.radius >= 0.0) || !(p.noise.error > 0.0) || !(p.voxel_size >= 0.0) ||
+      !(p.sor_std_ratio > 0.0))
+    throw Error(owner + ": max_range, noise_radius, voxel_size must be >= 0; noise_error, sor_std_ratio > 0");
+  return p;
+}
+
 Cloud prepare_view_cloud(const Cloud& cloud, const CloudNeeds& needs, bool keep_samples) {
-  Cloud out = keep_samples ? voxel_select(cloud, needs.voxel_size) : voxel_downsample(cloud, needs.voxel_size);
+  return prepare_view_cloud(cloud, needs, keep_samples, ViewPreprocess{});
+}
+
+Cloud prepare_view_cloud(const Cloud& input, const CloudNeeds& needs, bool keep_samples, const ViewPreprocess& pre) {
+  Cloud cropped;
+  const Cloud* cloud_ptr = &input;
+  if (pre.max_range > 0.0) {
+    std::vector<std::size_t> kept;
+    const double r2 = pre.max_range * pre.max_range;
+    for (std::size_t i = 0; i < input.size(); ++i)
+      if (input.points[i].squaredNorm() <= r2) kept.push_back(i);
+    cropped = select(input, kept);
+    cloud_ptr = &cropped;
+  }
+  if (pre.noise_filter) {
+    cropped = noise_filter(*cloud_ptr, pre.noise);
+    cloud_ptr = &cropped;
+  }
+  if (pre.sor_neighbors > 0) {
+    cropped = statistical_outlier_removal(*cloud_ptr, pre.sor_neighbors, pre.sor_std_ratio);
+    cloud_ptr = &cropped;
+  }
+  const Cloud& cloud = *cloud_ptr;
+  const double voxel = pre.voxel_size > 0.0 ? pre.voxel_size : needs.voxel_size;
+  Cloud out = keep_samples ? voxel_select(cloud, voxel) : voxel_downsample(cloud, voxel);
   if (!needs.colors) out.colors.clear();
   constexpr int kNeighbours = 20;
   if (needs.normals) estimate_normals(out, kNeighbours, Vec3d::Zero());

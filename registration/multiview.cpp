@@ -2,12 +2,14 @@
 #include "synthreg/registration/multiview.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/registration/cloud_from_view.hpp"
 #include "synthreg/registration/depth_refine.hpp"
 #include "synthreg/registration/kdtree.hpp"
+#include "synthreg/registration/preprocess.hpp"
 
 namespace synthreg::reg {
 
@@ -157,6 +159,26 @@ nlohmann::json depth_refinement_description(const std::string& method, const Met
   return {{"algorithm", "IKCP depth refinement (Algorithm 4; Algorithm 2 for two views)"},
           {"poses", poses_from_multiview ? "multiview (trajectory.txt)" : "dataset ground truth"},
           {"parameters", depth_refine_parameters(depth_refine_options(method, params))}};
+}
+
+Cloud fused_cloud(const Dataset& dataset, const std::vector<Mat4d>& T_world_camera, const std::vector<std::vector<float>>& depth,
+                  double voxel) {
+  const PinholeIntrinsics& k = dataset.intrinsics;
+  Cloud all;
+  for (std::size_t v = 0; v < T_world_camera.size(); ++v) {
+    const std::vector<float> d = v < depth.size() && !depth[v].empty() ? depth[v] : read_measured_depth(dataset, v);
+    const Mat4d& T = T_world_camera[v];
+    Cloud view;
+    for (int y = 0; y < k.height; ++y)
+      for (int x = 0; x < k.width; ++x) {
+        const double z = d[static_cast<std::size_t>(y) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(x)];
+        if (!(z > 0) || !std::isfinite(z)) continue;
+        const Vec3d p = z * k.ray_z1(x, y);
+        view.points.push_back(T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>());
+      }
+    append(all, voxel > 0 ? voxel_downsample(view, voxel) : view);
+  }
+  return voxel > 0 ? voxel_downsample(all, voxel) : all;
 }
 
 }  // namespace synthreg::reg

@@ -23,6 +23,7 @@
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/problems_io.hpp"
 #include "synthreg/registration/cloud_from_view.hpp"
@@ -142,6 +143,7 @@ struct RunOptions {
   double timeout_s = 0.0;
   std::vector<std::string> params;
   bool multiview = false;
+  double fused_voxel = 0.01;
   bool refine_depth = false;
   bool overwrite = false;
   bool quiet = false;
@@ -176,7 +178,7 @@ void write_method_folder(const fs::path& final_dir, const std::function<void(con
 
 int main(int argc, char** argv) {
   CLI::App app{"regrun: run registration methods over a dataset's problems and write results/<method>/ "
-               "(estimates.csv, iterations.csv, method.json; trajectory.txt with --multiview, depth/ with --refine-depth)."};
+               "(estimates.csv, iterations.csv, method.json; trajectory.txt and fused.ply with --multiview, depth/ with --refine-depth)."};
   app.set_version_flag("--version", std::string("regrun ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(38);
   RunOptions opt;
@@ -191,7 +193,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--param", opt.params, "Method parameter method.key=value (repeatable), e.g. ikcp_k10.sigma_c=0.2");
   app.add_flag("--multiview", opt.multiview,
-               "Also merge all views (Algorithm 3: each view registered to the merged cloud) and write trajectory.txt");
+               "Also merge all views (Algorithm 3: each view registered to the merged cloud) and write trajectory.txt and fused.ply");
+  app.add_option("--fused-voxel", opt.fused_voxel, "--multiview: voxel size of fused.ply (every view's depth, refined if asked, at the merged poses), m; 0 = every point")
+      ->capture_default_str();
   app.add_flag("--refine-depth", opt.refine_depth,
                "Also refine every view's depth (Algorithm 4, IKCP methods only) and write depth/NNNNNN.png");
   app.add_flag("--overwrite", opt.overwrite, "Replace existing results/<method>/ folders (atomically)");
@@ -215,8 +219,8 @@ int main(int argc, char** argv) {
     std::cerr << "regrun: a dataset folder is required\n" << app.help() << std::flush;
     return 2;
   }
-  if (opt.threads < 0 || opt.timeout_s < 0) {
-    std::cerr << "regrun: --threads and --timeout must be >= 0\n";
+  if (opt.threads < 0 || opt.timeout_s < 0 || !(opt.fused_voxel >= 0)) {
+    std::cerr << "regrun: --threads, --timeout and --fused-voxel must be >= 0\n";
     return 2;
   }
 
@@ -253,9 +257,13 @@ int main(int argc, char** argv) {
   try {
     // Every method is created (and its parameters checked) before anything runs.
     std::vector<std::shared_ptr<const Registration>> registrations;
-    for (const std::string& m : opt.methods) registrations.push_back(make_registration(m, params[m]));
+    std::vector<ViewPreprocess> preprocess;  // --param method.preprocess.key=value (docs/regrun.md)
+    for (const std::string& m : opt.methods) {
+      preprocess.push_back(take_view_preprocess(m, params[m]));
+      registrations.push_back(make_registration(m, params[m]));
+    }
 
-    const Dataset ds = open_dataset(opt.dataset);
+    const Dataset ds = open_any_dataset(opt.dataset);  // image or scan dataset
     // problems.csv as written, without the reader's view check: a problem naming a view that
     // does not exist becomes that problem's failed status, not an error of the whole run.
     const fs::path problems_csv = ds.root / "problems.csv";
@@ -319,7 +327,7 @@ int main(int argc, char** argv) {
           return;
         }
         try {
-          out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, name.rfind("ikcp", 0) == 0));
+          out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, name.rfind("ikcp", 0) == 0, preprocess[mi]));
           if (out.cloud->empty()) out.error = "view " + std::to_string(view_list[a]) + ": no points left after preparation";
         } catch (const std::exception& e) {
           out.error = "view " + std::to_string(view_list[a]) + ": " + e.what();
@@ -379,6 +387,7 @@ int main(int argc, char** argv) {
                              {"version", SYNTHREG_VERSION},
                              {"tool", "regrun"},
                              {"parameters", method->parameters()},
+                             {"preprocess", preprocess[mi].to_json()},
                              {"needs",
                               {{"normals", needs.normals},
                                {"colors", needs.colors},
@@ -402,7 +411,12 @@ int main(int argc, char** argv) {
           std::vector<StampedPose> poses;
           for (std::size_t v = 0; v < merged->T_world_camera.size(); ++v)
             poses.push_back({static_cast<double>(v), merged->T_world_camera[v]});
-          write_tum(dir / "trajectory.txt", poses);
+          write_tum(dir / "trajectory.txt", poses, "estimated trajectory (regrun --multiview, " + name + "; gauge: view 0 at its initial pose)");
+          const Cloud fused = fused_cloud(ds, merged->T_world_camera, refined, opt.fused_voxel);
+          PointCloud ply;
+          ply.points.reserve(fused.size());
+          for (const Vec3d& p : fused.points) ply.points.push_back(p.cast<float>());
+          write_ply(dir / "fused.ply", ply);
         }
         if (!refined.empty()) {
           fs::create_directories(dir / "depth");

@@ -13,6 +13,7 @@
 
 #include "synthreg/dataset.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/problems_io.hpp"
 #include "synthreg/results_io.hpp"
@@ -182,6 +183,31 @@ TEST(Regrun, SelectionTimeoutMultiviewAndDepth) {
     EXPECT_LT(rre_deg(traj[v].T_world_camera, ds.views[v].T_world_camera), 0.2) << "view " << v;
     EXPECT_LT(rte_m(traj[v].T_world_camera, ds.views[v].T_world_camera), 5e-3) << "view " << v;
   }
+  // fused.ply: the views' depth at the merged poses, voxel-downsampled (1 cm). An independent check
+  // that it lies on the exact surface: every 20th point, brought into each true camera frame and
+  // projected, meets that view's exact depth within 1 cm in at least one view.
+  const PointCloud fused = read_ply(dir / "mv" / "ikcp_k10" / "fused.ply");
+  ASSERT_GT(fused.size(), 1000u);
+  std::vector<std::vector<float>> exact;
+  for (std::size_t v = 0; v < ds.views.size(); ++v) exact.push_back(read_exact_depth(ds, v));
+  std::size_t checked = 0, on_surface = 0;
+  for (std::size_t i = 0; i < fused.size(); i += 20, ++checked) {
+    const Vec3d pw = fused.points[i].cast<double>();
+    for (std::size_t v = 0; v < ds.views.size(); ++v) {
+      const Mat4d C = rigid_inverse(ds.views[v].T_world_camera);
+      const Vec3d pc = C.topLeftCorner<3, 3>() * pw + C.topRightCorner<3, 1>();
+      if (pc.z() <= 0) continue;
+      const long u = std::lround(ds.intrinsics.fx * pc.x() / pc.z() + ds.intrinsics.cx);
+      const long w = std::lround(ds.intrinsics.fy * pc.y() / pc.z() + ds.intrinsics.cy);
+      if (u < 0 || w < 0 || u >= ds.intrinsics.width || w >= ds.intrinsics.height) continue;
+      const double z = exact[v][static_cast<std::size_t>(w * ds.intrinsics.width + u)];
+      if (z > 0 && std::fabs(z - pc.z()) < 0.01) {
+        ++on_surface;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(static_cast<double>(on_surface), 0.95 * static_cast<double>(checked)) << on_surface << " of " << checked;
   for (std::size_t v = 0; v < ds.views.size(); ++v) {
     char name[32];
     std::snprintf(name, sizeof name, "%06zu.png", v);
@@ -196,7 +222,7 @@ TEST(Regrun, BadInputGivesStatusesOrErrors) {
   test::TempDir dir("regrun_bad");
   // Usage errors: exit 2 with a message.
   for (const char* args : {"", "--no-such-flag x", "x --problems 3-1", "x --problems a", "x --param nodot=1",
-                           "x --methods ikcp_k10 --param gicp.k=1", "x --threads -1"}) {
+                           "x --methods ikcp_k10 --param gicp.k=1", "x --threads -1", "x --fused-voxel -1"}) {
     const RunResult r = regrun(std::string(args) + " -o " + (dir / "out").string(), dir.path());
     EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
     EXPECT_NE(r.out.find("regrun"), std::string::npos) << args;

@@ -12,6 +12,7 @@
 #include "synthreg/camera.hpp"
 #include "synthreg/dataset.hpp"
 #include "synthreg/registration/cloud.hpp"
+#include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/registration.hpp"
 #include "synthreg/sensor_noise.hpp"
 
@@ -38,8 +39,24 @@ inline constexpr double kMaxCovarianceIncidence = 1.4;  // rad, ≈ 80°
 /// The sensor noise of a dataset (its manifest's sensor block and depth scale).
 [[nodiscard]] DepthNoise dataset_depth_noise(const Dataset& dataset);
 
-/// cloud_from_depth of a dataset view's measured depth and colour.
+/// cloud_from_depth of a dataset view's measured depth and colour; for a scan dataset's view
+/// (DatasetView::scan set) cloud_from_scan instead.
 [[nodiscard]] Cloud cloud_from_view(const Dataset& dataset, std::size_t view);
+
+/// A LiDAR / TLS view (scan/NNNNNN.ply, docs/dataset_format.md "Scans"): the measured points in
+/// the sensor frame, their intensities, and a sensor covariance per point, σ_r² along the beam
+/// (σ_r = the view's sensor `range_sigma`) and (r·div/2)² across it (the footprint radius of the
+/// `divergence_mrad` beam at range r). No colours, no pixels.
+[[nodiscard]] Cloud cloud_from_scan(const Dataset& dataset, std::size_t view);
+
+/// True if `dir/dataset.json` is a scan dataset ("output": "scan").
+[[nodiscard]] bool is_scan_dataset(const std::filesystem::path& dir);
+
+/// open_dataset for image datasets; for scan datasets (whose manifest has no intrinsics and
+/// names poses T_world_sensor) the same Dataset with views[i].T_world_camera = T_world_sensor,
+/// views[i].scan set, and intrinsics left empty. Throws synthreg::Error naming the field.
+/// (Stop-gap until synthreg::open_dataset reads scan manifests itself.)
+[[nodiscard]] Dataset open_any_dataset(const std::filesystem::path& dir);
 
 /// A PLY's points, normals (if any) and colours (if any, made linear). No covariances, no pixels.
 [[nodiscard]] Cloud cloud_from_ply(const std::filesystem::path& path);
@@ -58,11 +75,34 @@ namespace synthreg::reg {
 
 namespace synthreg::reg {
 
+/// Preprocessing regrun applies to every view before a method's own needs (docs/regrun.md
+/// "Preprocessing"), in this order: range crop, noise filter (seed 002's CloudCompare filter),
+/// statistical outlier removal, voxel downsampling. Zero / false = that step is off.
+struct ViewPreprocess {
+  double max_range = 0.0;              ///< m; drop points farther than this from the sensor origin
+  bool noise_filter = false;
+  NoiseFilterOptions noise;            ///< radius / k / relative / error / remove_isolated
+  int sor_neighbors = 0;               ///< statistical_outlier_removal nb_neighbors (0 = off)
+  double sor_std_ratio = 2.0;
+  double voxel_size = 0.0;             ///< m; overrides the method's needs().voxel_size when > 0
+  [[nodiscard]] nlohmann::json to_json() const;
+};
+
+/// Moves the `preprocess.*` keys out of a method's --param map into a ViewPreprocess:
+/// preprocess.max_range, preprocess.noise_filter (0/1), preprocess.noise_radius, preprocess.noise_k,
+/// preprocess.noise_error, preprocess.noise_relative (0/1), preprocess.noise_remove_isolated (0/1),
+/// preprocess.sor_neighbors, preprocess.sor_std_ratio, preprocess.voxel_size. Setting any
+/// noise_* key turns the noise filter on. Throws synthreg::Error for an unknown preprocess key or bad value.
+[[nodiscard]] ViewPreprocess take_view_preprocess(const std::string& method, MethodParams& params);
+
 /// A view's camera-frame cloud prepared for a method's needs with the shared preprocessing
 /// (preprocess.hpp): voxel downsampling (voxel_select when `keep_samples` — IKCP, whose sensor
 /// covariances and pixel indices must survive — else voxel_downsample), kNN-PCA normals oriented
 /// toward the camera (k = 20), and, if asked, GICP local-surface covariances (k = 20) replacing
 /// the sensor covariances. Colours are dropped unless asked for.
 [[nodiscard]] Cloud prepare_view_cloud(const Cloud& cloud, const CloudNeeds& needs, bool keep_samples);
+/// The same after `pre` (range crop, noise filter, SOR; its voxel_size replaces needs.voxel_size when > 0).
+[[nodiscard]] Cloud prepare_view_cloud(const Cloud& cloud, const CloudNeeds& needs, bool keep_samples,
+                                       const ViewPreprocess& pre);
 
 }  // namespace synthreg::reg

@@ -47,6 +47,13 @@ struct PreparedView {
 [[nodiscard]] MultiviewResult run_multiview(const Dataset& dataset, const std::vector<Problem>& problems,
                                             const Registration& method, const std::vector<PreparedView>& prepared);
 
+/// The fused cloud of a multi-view result: every view's depth (`depth[v]` if given, e.g. refined,
+/// else the measured depth) back-projected at full resolution, placed by
+/// `T_world_camera[v]` (views without a pose, or failed ones, are still placed where they are)
+/// and voxel-downsampled at `voxel` (m; <= 0 keeps every point). World frame of the trajectory.
+[[nodiscard]] Cloud fused_cloud(const Dataset& dataset, const std::vector<Mat4d>& T_world_camera,
+                                const std::vector<std::vector<float>>& depth, double voxel);
+
 /// regrun's --refine-depth: every view's measured depth refined with Algorithm 4 (pairs:
 /// Algorithm 2), poses fixed at `merged` if given, else at the dataset's ground truth. Returns
 /// one depth image (metres, 0 = none) per view.
