@@ -3,14 +3,17 @@
 # (kinect_v1, tof) of the bundled room, scored by regeval. The problems are generated with a
 # seed no method was tuned on (the tests and the tuning used seed 0 and other scenes' pairs).
 #
-# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS]
-#   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method.
+# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT]
+#   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method,
+#   the image size to 320x240.
 # Writes OUT_DIR/<sensor>/{ds,results,results/report} and prints each sensor's summary.md.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=${1:-build}
 OUT=${2:-/tmp/sensor_study}
 METHODS=${3:-icp_p2p,icp_p2l,gicp,color_icp,color6d_icp,color6d_gicp,multiscale_icp,ikcp_k1,ikcp_k10}
+W=${4:-320}
+H=${5:-240}
 [[ "$BUILD" = /* ]] || BUILD="$ROOT/$BUILD"
 SEED=20261217
 mkdir -p "$OUT"
@@ -18,14 +21,14 @@ for sensor in kinect_v1 tof; do
   d="$OUT/$sensor"
   rm -rf "$d"
   mkdir -p "$d"
-  # 16 ring views at 320x240; pairs with overlap >= 0.4 (64 ordered pairs); perturbations up to
+  # 16 ring views (320x240 by default); pairs with overlap >= 0.4 (64 ordered pairs); perturbations up to
   # 10 deg / 0.2 m (the local-method regime of issue 5) about the source centroid, 4 per pair.
-  "$BUILD/generator/synthgen" "$BUILD/scenes/room.gltf" --views 16 --width 320 --height 240 --sensor "$sensor" \
+  "$BUILD/generator/synthgen" "$BUILD/scenes/room.gltf" --views 16 --width "$W" --height "$H" --sensor "$sensor" \
     --protocol fontana --rot-range 0,10 --trans-range 0,0.2 --perturbations 4 --min-overlap 0.4 --seed "$SEED" -q -o "$d/ds"
   n=$(grep -vc '^#\|^id,' "$d/ds/problems.csv" || true)
   echo "== $sensor: $n problems"
   start=$(date +%s.%N)
-  "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" --timeout 60 -q -o "$d/results"
+  "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" --timeout 60 -o "$d/results"
   end=$(date +%s.%N)
   echo "regrun wall time: $(echo "$end - $start" | bc) s"
   "$BUILD/evaluator/regeval" "$d/results" -q

@@ -28,10 +28,7 @@ namespace {
 
 using namespace test_shapes;
 
-int run(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int run(const std::string& cmd) { return test::run_status(cmd); }
 
 /// Writes `c` as PLY and reads it back, so our cloud is exactly what Open3D reads (float32).
 Cloud through_ply(const Cloud& c, const fs::path& path) {
@@ -56,18 +53,7 @@ Cloud through_ply(const Cloud& c, const fs::path& path) {
 }
 
 Cloud room_view(const Dataset& d, std::size_t view) {
-  const std::vector<float> depth = read_exact_depth(d, view);
-  const std::vector<std::uint8_t> rgb = read_color(d, view);
-  const PinholeIntrinsics& k = d.intrinsics;
-  Cloud c;
-  for (int v = 0; v < k.height; ++v)
-    for (int u = 0; u < k.width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v * k.width + u);
-      if (!(depth[i] > 0.0f)) continue;
-      c.points.push_back(double(depth[i]) * k.ray_z1(u, v));
-      c.colors.emplace_back(rgb[3 * i] / 255.0f, rgb[3 * i + 1] / 255.0f, rgb[3 * i + 2] / 255.0f);
-    }
-  Cloud s = voxel_downsample(c, 0.02);
+  Cloud s = voxel_downsample(exact_view_cloud(d, view), 0.02);
   estimate_normals(s, 20, Vec3d::Zero());
   return s;
 }

@@ -52,19 +52,7 @@ const std::vector<SceneSpec>& scenes() {
 }
 
 Cloud view_cloud(const Dataset& d, std::size_t view, double voxel) {
-  const std::vector<float> depth = read_exact_depth(d, view);
-  const std::vector<std::uint8_t> rgb = read_color(d, view);
-  const PinholeIntrinsics& k = d.intrinsics;
-  Cloud c;
-  for (int v = 0; v < k.height; ++v)
-    for (int u = 0; u < k.width; ++u) {
-      const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u);
-      const double z = depth[i];
-      if (!(z > 0.0) || !std::isfinite(z)) continue;
-      c.points.push_back(z * k.ray_z1(u, v));
-      c.colors.emplace_back(rgb[3 * i] / 255.0f, rgb[3 * i + 1] / 255.0f, rgb[3 * i + 2] / 255.0f);
-    }
-  Cloud s = voxel_downsample(c, voxel);
+  Cloud s = voxel_downsample(test_shapes::exact_view_cloud(d, view), voxel);
   estimate_normals(s, 20, Vec3d::Zero());
   return s;
 }

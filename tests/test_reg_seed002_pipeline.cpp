@@ -36,10 +36,7 @@ namespace {
 
 using namespace test_shapes;
 
-int run(const std::string& cmd) {
-  const int status = std::system(cmd.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
+int run(const std::string& cmd) { return test::run_status(cmd); }
 
 #ifdef SYNTHREG_REGRUN
 TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {

@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 
+#include "synthreg/dataset.hpp"
 #include "synthreg/registration/cloud.hpp"
 
 namespace synthreg::reg::test_shapes {
@@ -79,6 +80,25 @@ inline std::pair<double, double> pose_error(const Mat4d& estimate, const Mat4d& 
   const double c = std::clamp((R.trace() - 1.0) / 2.0, -1.0, 1.0);
   const double s = 0.5 * Vec3d(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1)).norm();
   return {std::atan2(s, c) * 180.0 / M_PI, (estimate.topRightCorner<3, 1>() - truth.topRightCorner<3, 1>()).norm()};
+}
+
+/// A dataset view's exact depth back-projected (pixel centres at integer coordinates) with its
+/// colours and the pixel each point came from, in the camera frame.
+inline Cloud exact_view_cloud(const Dataset& d, std::size_t view) {
+  const std::vector<float> depth = read_exact_depth(d, view);
+  const std::vector<std::uint8_t> rgb = read_color(d, view);
+  const PinholeIntrinsics& k = d.intrinsics;
+  Cloud c;
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u);
+      const double z = depth[i];
+      if (!(z > 0.0) || !std::isfinite(z)) continue;
+      c.points.push_back(z * k.ray_z1(u, v));
+      c.colors.emplace_back(rgb[3 * i] / 255.0f, rgb[3 * i + 1] / 255.0f, rgb[3 * i + 2] / 255.0f);
+      c.pixels.push_back(i);
+    }
+  return c;
 }
 
 }  // namespace synthreg::reg::test_shapes

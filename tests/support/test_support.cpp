@@ -56,12 +56,19 @@ std::string read_text(const std::filesystem::path& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+int run_status(const std::string& command_line) {
+  const int status = std::system(command_line.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 RunResult run_command(const std::string& command_line, const std::filesystem::path& log) {
-  const std::string cmd = command_line + " > " + log.string() + " 2>&1";
-  const int status = std::system(cmd.c_str());
   RunResult r;
+  std::string cmd = command_line;  // appended piecewise: GCC 12's -Wrestrict misfires on operator+ chains (bug 105329)
+  cmd += " > ";
+  cmd += log.string();
+  cmd += " 2>&1";
+  r.code = run_status(cmd);
   r.out = read_text(log);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
 }
 

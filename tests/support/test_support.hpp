@@ -39,6 +39,8 @@ struct RunResult {
 };
 /// Runs `command_line` through the shell with stdout and stderr redirected into `log`.
 [[nodiscard]] RunResult run_command(const std::string& command_line, const std::filesystem::path& log);
+/// Runs `command_line` through the shell as is; its exit code, -1 if it did not exit normally.
+[[nodiscard]] int run_status(const std::string& command_line);
 
 /// Expects load_scene(path) to throw synthreg::Error whose message names the file and holds `fragment`.
 void expect_load_error(const std::filesystem::path& path, const std::string& fragment, const LoadOptions& options = {});
