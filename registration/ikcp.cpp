@@ -68,7 +68,8 @@ std::size_t weigh_matches(const TargetModel& model, const Vec3d& x, const Mat3d&
     double det = 0.0;
     S.computeInverseAndDetWithCheck(m.info, det, invertible, 0.0);
     if (!invertible || !(det > 0.0)) continue;
-    double lg = -0.5 * m.e.dot(m.info * m.e);
+    m.info_e = m.info * m.e;
+    double lg = -0.5 * m.e.dot(m.info_e);
     if (use_color) lg -= (model.cloud.colors[j] - *color).cast<double>().squaredNorm() * inv_2sc2;
     scratch.log_g[count] = lg;
     max_log = std::max(max_log, lg);
@@ -237,10 +238,9 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
       Vec3d g = Vec3d::Zero();
       for (std::size_t a = 0; a < m; ++a) {
         const Match& mt = scratch.matches[a];
-        const Vec3d info_e = mt.info * mt.e;
         A.noalias() += mt.w * mt.info;
-        g.noalias() += mt.w * info_e;
-        p.sys.cost += mt.w * mt.e.dot(info_e);
+        g.noalias() += mt.w * mt.info_e;
+        p.sys.cost += mt.w * mt.e.dot(mt.info_e);
         // EM variance of the misalignment beyond the modelled sensor noise: along the target
         // normal when there is one, else isotropic.
         const Mat3d Sn = Cs + target.covariances[mt.j];
@@ -275,6 +275,12 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
   settings.options.rotation_tolerance = options.rotation_tolerance;
   settings.options.threads = options.threads;
   settings.anchor = anchor;
+  // The EM fixed-point iteration contracts slowly near the end (each step ~0.9 of the last);
+  // over-relaxation walks the rest of that geometric series in one step (docs/ikcp.md step 5).
+  settings.overrelax_max = options.overrelax_max;
+  double radius2 = 0.0;
+  for (const Vec3d& q : target.points) radius2 += (q - anchor).squaredNorm();
+  settings.rotation_scale = std::sqrt(radius2 / static_cast<double>(target.size()));
   result = optimize(n, T_guess, settings, linearize_all);
   if (result.status == "ok" && result.fitness * static_cast<double>(n) < 6.0) {
     result.status = "failed";
@@ -310,6 +316,7 @@ IkcpOptions ikcp_options(const std::string& name, const MethodParams& params) {
   reader.read("anneal_rate", o.anneal_rate);
   reader.read("max_gate", o.max_gate);
   reader.read("max_correspondence_distance", o.max_correspondence_distance);
+  reader.read("overrelax_max", o.overrelax_max);
   reader.read("max_iterations", iters);
   reader.read("translation_tolerance", o.translation_tolerance);
   reader.read("rotation_tolerance", o.rotation_tolerance);
@@ -321,6 +328,7 @@ IkcpOptions ikcp_options(const std::string& name, const MethodParams& params) {
   if (anneal != 0.0 && anneal != 1.0) throw Error(where + "anneal must be 0 or 1");
   if (!(o.anneal_rate >= 0.0 && o.anneal_rate < 1.0)) throw Error(where + "anneal_rate must be in [0, 1)");
   if (!(o.max_gate > 0.0)) throw Error(where + "max_gate must be > 0");
+  if (!(o.overrelax_max >= 0.0 && o.overrelax_max <= 1000.0)) throw Error(where + "overrelax_max must be in [0, 1000]");
   if (iters < 1 || iters != std::floor(iters) || iters > 1e6) throw Error(where + "max_iterations must be a positive integer");
   if (threads < 0 || threads != std::floor(threads)) throw Error(where + "threads must be a non-negative integer");
   if (!(o.max_correspondence_distance > 0)) throw Error(where + "max_correspondence_distance must be > 0");
@@ -342,6 +350,7 @@ nlohmann::json ikcp_parameters(const IkcpOptions& o) {
           {"anneal_rate", o.anneal_rate},
           {"max_gate", o.max_gate},
           {"max_correspondence_distance", o.max_correspondence_distance},
+          {"overrelax_max", o.overrelax_max},
           {"max_iterations", o.max_iterations},
           {"translation_tolerance", o.translation_tolerance},
           {"rotation_tolerance", o.rotation_tolerance},

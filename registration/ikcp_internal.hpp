@@ -25,6 +25,7 @@ struct Match {
   double w = 0.0;   ///< soft weight w_ij
   Mat3d info;       ///< S_ij⁻¹
   Vec3d e;          ///< x − q_j
+  Vec3d info_e;     ///< S_ij⁻¹ e
 };
 
 /// Scratch of one thread/chunk.

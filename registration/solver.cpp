@@ -155,6 +155,8 @@ RegistrationResult optimize(std::size_t source_size, const Mat4d& T_guess, const
     const double n = static_cast<double>(source_size);
     Mat4d T = T_guess;
     double lambda = -1.0;  // LM damping; < 0 until the first system is seen
+    Vec6d previous_delta = Vec6d::Zero();  // over-relaxation (settings.overrelax_max)
+    bool previous_extrapolated = false;
     LinearSystem sys = linearize_all(T);
     for (int it = 0; it < o.max_iterations; ++it) {
       if (sys.inliers == 0) return failed(result, "no correspondences within max_correspondence_distance");
@@ -169,7 +171,28 @@ RegistrationResult optimize(std::size_t source_size, const Mat4d& T_guess, const
       LinearSystem next;
       if (!settings.levenberg_marquardt) {
         delta = sys.H.ldlt().solve(-sys.b);
-        T = anchored_exp(delta, settings.anchor) * T;
+        Vec6d step = delta;
+        if (settings.overrelax_max > 0.0) {
+          const auto metric = [&](const Vec6d& d) {
+            Vec6d m = d;
+            m.head<3>() *= settings.rotation_scale;
+            return m;
+          };
+          const Vec6d now = metric(delta);
+          const double before = previous_delta.norm(), norm_now = now.norm();
+          bool extrapolated = false;
+          if (!previous_extrapolated && before > 0.0 && norm_now > 0.0) {
+            const double cosine = now.dot(previous_delta) / (norm_now * before);
+            const double rho = norm_now / before;
+            if (cosine > 0.95 && rho < 1.0) {
+              step *= 1.0 + std::min(settings.overrelax_max, rho / (1.0 - rho));
+              extrapolated = true;
+            }
+          }
+          previous_delta = now;
+          previous_extrapolated = extrapolated;
+        }
+        T = anchored_exp(step, settings.anchor) * T;
         next = linearize_all(T);
       } else {
         if (lambda < 0.0) lambda = settings.lm_initial_lambda * sys.H.diagonal().maxCoeff();

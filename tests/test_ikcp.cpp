@@ -3,7 +3,10 @@
 // sensor-covariance GICP written here, thread determinism, and degenerate input.
 #include <gtest/gtest.h>
 
+#include <Eigen/Cholesky>
+
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <numbers>
 #include <random>
@@ -204,8 +207,8 @@ TEST(Ikcp, K1AndK5ConvergeFromModeratePerturbations) {
 TEST(Ikcp, K1WithoutColourIsSensorCovarianceGicp) {
   const Pair& p = pair();
   IkcpOptions o = ikcp_options("ikcp_k1", {{"sigma_c", "0"}, {"outlier_mahalanobis", "0"}, {"surface_sigma", "0"},
-                                           {"anneal", "0"}, {"max_iterations", "100"}, {"translation_tolerance", "1e-10"},
-                                           {"rotation_tolerance", "1e-10"}});
+                                           {"anneal", "0"}, {"overrelax_max", "0"}, {"max_iterations", "100"},
+                                           {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}});
   const Mat4d guess = pose(2 * kDeg, -1 * kDeg, 1 * kDeg, Vec3d(0.02, 0.01, -0.01)) * p.T_gt;
   const RegistrationResult r = ikcp_align(p.source, p.target, guess, o);
   ASSERT_EQ(r.status, "ok") << r.reason;
@@ -215,6 +218,42 @@ TEST(Ikcp, K1WithoutColourIsSensorCovarianceGicp) {
   // And it is a different method once colour and K > 1 are on (the test can fail).
   const RegistrationResult r10 = ikcp_align(p.source, p.target, guess, fast_options(10));
   EXPECT_GT(rte_m(r10.T_target_source, ref), 1e-8);
+}
+
+// Over-relaxation (docs/ikcp.md step 5) shortens the path, not the answer: from the same
+// guess the plain EM iteration, run long enough to meet the tolerances, and the over-relaxed
+// one stop at the same pose, the over-relaxed one in fewer iterations.
+TEST(Ikcp, OverrelaxationReachesThePlainFixedPointSooner) {
+  // Kinect-like noise (5 mm along the ray, 1.5 mm across) on both clouds: there the K soft
+  // matches per point drag and the plain iteration creeps.
+  Pair p = pair();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (Cloud* c : {&p.source, &p.target}) {
+    for (std::size_t i = 0; i < c->size(); ++i) {
+      const Vec3d a = c->points[i] / c->points[i].z();
+      c->covariances[i] = sensor_covariance(a, 0.005, 0.0015);
+      const Eigen::LLT<Mat3d> llt(c->covariances[i]);
+      c->points[i] += llt.matrixL() * Vec3d(normal(rng), normal(rng), normal(rng));
+    }
+  }
+  const Mat4d guess = pose(4 * kDeg, -3 * kDeg, 2 * kDeg, Vec3d(0.08, -0.05, 0.06)) * p.T_gt;
+  IkcpOptions plain = fast_options(10);
+  plain.overrelax_max = 0.0;
+  plain.max_iterations = 2000;
+  plain.rotation_tolerance = plain.translation_tolerance = 1e-9;
+  IkcpOptions relaxed = plain;
+  relaxed.overrelax_max = 10.0;
+  const RegistrationResult a = ikcp_align(p.source, p.target, guess, plain);
+  const RegistrationResult b = ikcp_align(p.source, p.target, guess, relaxed);
+  ASSERT_EQ(a.status, "ok") << a.reason;
+  ASSERT_EQ(b.status, "ok") << b.reason;
+  ASSERT_TRUE(a.converged);
+  ASSERT_TRUE(b.converged);
+  EXPECT_LT(rre_deg(a.T_target_source, b.T_target_source), 1e-5);
+  EXPECT_LT(rte_m(a.T_target_source, b.T_target_source), 1e-7);
+  EXPECT_LT(2 * b.iterations, a.iterations) << "plain " << a.iterations << ", over-relaxed " << b.iterations;
+  std::printf("iterations to 1e-9: plain %d, over-relaxed %d\n", a.iterations, b.iterations);
 }
 
 TEST(Ikcp, BitIdenticalAcrossThreadCounts) {

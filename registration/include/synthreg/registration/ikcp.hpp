@@ -20,7 +20,9 @@ struct IkcpOptions {
   double anneal_rate = 0.7;              ///< σ_m ≥ σ_0·rate^iteration (deterministic annealing floor); 0 = EM only
   double max_correspondence_distance = 0.1;  ///< m; the gate's floor: max(this, τ σ_m), see docs/ikcp.md step 1
   double max_gate = 1.0;                 ///< m; the annealed gate's ceiling (capture range)
-  int max_iterations = 120;  // annealing from a 10° start plus the slow final EM phase need more than 60 (docs/ikcp.md)
+  /// Over-relaxation of the EM iteration (docs/ikcp.md step 5); 0 = plain Gauss–Newton steps.
+  double overrelax_max = 10.0;
+  int max_iterations = 120;  // annealing from a 10° start; plain EM (overrelax_max=0) creeps and needs them all
   double translation_tolerance = 1e-7;   ///< m (tight: under annealing a small step is not yet convergence)
   double rotation_tolerance = 1e-7;      ///< rad
   double voxel_size = 0.02;              ///< m; what regrun downsamples to before align (0 = none)

@@ -81,6 +81,14 @@ struct SolverSettings {
   bool levenberg_marquardt = false;  ///< GN (as Open3D) unless set
   double lm_initial_lambda = 1e-4;   ///< LM damping start, scaled by max diag(H)
   Vec3d anchor = Vec3d::Zero();      ///< c above; factors must linearise with p − c
+  /// Over-relaxation of slowly contracting fixed-point iterations (EM, GN only; 0 = off).
+  /// When two consecutive increments point the same way (cosine > 0.95 in metres, rotation
+  /// scaled by `rotation_scale`) and shrink by ρ < 1, the second is applied (1 + α) times,
+  /// α = min(overrelax_max, ρ/(1 − ρ)): the rest of the geometric series ρ + ρ² + …, which
+  /// the plain iteration would take many more steps to walk. Never two extrapolations in a
+  /// row, so an overshoot is corrected by a plain step.
+  double overrelax_max = 0.0;
+  double rotation_scale = 1.0;  ///< m per rad in the cosine test (the cloud's radius)
 };
 
 /// A·exp(δ)·A⁻¹ for the anchor translation A (the increment optimize() applies).
