@@ -68,7 +68,7 @@ class RegOpen3d : public ::testing::Test {
 
   /// Our result and Open3D's for `method` from `T_guess`.
   void compare(const std::string& tag, const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess,
-               const std::string& method, double max_dist) {
+               const std::string& method, double max_dist, Mat4d* ours_out = nullptr, Mat4d* open3d_out = nullptr) {
     const fs::path sp = dir_->path() / (tag + "_source.ply"), tp = dir_->path() / (tag + "_target.ply");
     const Cloud source = through_ply(source_in, sp), target = through_ply(target_in, tp);
     const fs::path init = dir_->path() / (tag + "_init.txt"), out = dir_->path() / (tag + "_" + method + ".json");
@@ -95,6 +95,8 @@ class RegOpen3d : public ::testing::Test {
                                    {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}})
             ->align(source, target, T_guess);
     ASSERT_EQ(ours.status, "ok") << ours.reason;
+    if (ours_out) *ours_out = ours.T_target_source;
+    if (open3d_out) *open3d_out = T_o3d;
     const auto [dr, dt] = pose_error(ours.T_target_source, T_o3d);
     EXPECT_LT(dr, 0.01) << tag << " " << method;
     EXPECT_LT(dt, 1e-4) << tag << " " << method;
@@ -130,6 +132,38 @@ TEST_F(RegOpen3d, RoomViewPair) {
   const Mat4d C = translation(centroid(target.points));
   const Mat4d T_guess = C * pose(2.0, Vec3d(1, 2, 3), Vec3d(0.02, 0.0, -0.01)) * C.inverse() * T_gt;
   for (const char* m : {"icp_p2p", "icp_p2l", "gicp", "color_icp"}) compare("room", source, target, T_guess, m, 0.05);
+}
+
+// Colored ICP's known limit (docs/registration.md): on the ideal room its photometric term has
+// an optimum away from the truth. Started *at* the truth on the inverse 160×120 pair of
+// RegRoomConvergence, our color_icp and Open3D's both walk away from it by more than issue 5's
+// 0.05°, to the same pose (within the cross-check's 0.01° / 0.1 mm), while point-to-plane
+// (σ = 1) stays at the truth: the bias is the method's, not our implementation's.
+TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
+  if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
+  const char* env = std::getenv("SYNTHREG_SYNTHGEN");
+  const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
+  const fs::path ds = dir_->path() / "room_small";
+  ASSERT_EQ(run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() +
+                " --views 12 --width 160 --height 120 --sensor ideal -q -o " + ds.string()),
+            0);
+  const Dataset d = open_dataset(ds);
+  const Cloud source = room_view(d, 1), target = room_view(d, 0);
+  const Mat4d T_gt = d.views[0].T_world_camera.inverse() * d.views[1].T_world_camera;
+  Mat4d ours, open3d;
+  compare("room_truth", source, target, T_gt, "color_icp", 0.02, &ours, &open3d);
+  const auto [rre_ours, rte_ours] = pose_error(ours, T_gt);
+  const auto [rre_o3d, rte_o3d] = pose_error(open3d, T_gt);
+  EXPECT_GT(rre_ours, 0.05);
+  EXPECT_GT(rre_o3d, 0.05);
+  Mat4d p2l;
+  compare("room_truth", source, target, T_gt, "icp_p2l", 0.02, &p2l);
+  const auto [rre_p2l, rte_p2l] = pose_error(p2l, T_gt);
+  EXPECT_LT(rre_p2l, 0.05);
+  EXPECT_LT(rte_p2l, 1e-3);
+  std::printf("[ measured ] from the truth: color_icp ours %.4f deg / %.3f mm, Open3D %.4f deg / %.3f mm; "
+              "icp_p2l %.4f deg / %.3f mm\n",
+              rre_ours, 1e3 * rte_ours, rre_o3d, 1e3 * rte_o3d, rre_p2l, 1e3 * rte_p2l);
 }
 
 }  // namespace
