@@ -68,7 +68,31 @@ std::vector<float> error_thumbnail(const std::vector<float>& depth, const std::v
 
 PairErrors nan_errors() { return {kNaN, kNaN, kNaN, kNaN, kNaN}; }
 
-// Back-projects the exact depth of every view some problem uses as its source, once per view.
+// The exact points of one view in its own frame (camera or sensor), the one point set every
+// metric over exact geometry uses (docs/evaluation.md "Points"): an image view back-projects its
+// exact depth, a scan view takes each return's beam direction · range_gt (read_exact_scan_points,
+// returns without an exact range skipped). `max_points` > 0 keeps every k-th valid point in raster
+// (images) or beam firing (scans) order, k = ⌈valid / max_points⌉: deterministic.
+std::vector<Vec3d> exact_view_points(const Dataset& dataset, std::size_t view, std::size_t max_points) {
+  const auto stride_for = [&](std::size_t valid) {
+    return max_points > 0 ? std::max<std::size_t>(1, (valid + max_points - 1) / max_points) : std::size_t{1};
+  };
+  if (dataset.is_scan()) {
+    std::vector<Vec3d> points = read_exact_scan_points(dataset, view);
+    const std::size_t stride = stride_for(points.size());
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < points.size(); i += stride) points[kept++] = points[i];
+    points.resize(kept);
+    return points;
+  }
+  const std::vector<float> depth = read_exact_depth(dataset, view);
+  std::size_t valid = 0;
+  if (max_points > 0)
+    for (float z : depth) valid += z > 0;
+  return back_project(depth, dataset.intrinsics, stride_for(valid));
+}
+
+// The exact points of every view some problem uses as its source, once per view.
 void prepare_points(DatasetContext& ctx, const EvalOptions& options) {
   if (ctx.points_ready) return;
   ctx.points.resize(ctx.dataset.views.size());
@@ -79,14 +103,7 @@ void prepare_points(DatasetContext& ctx, const EvalOptions& options) {
   std::vector<std::string> errors(sources.size());
   tbb::parallel_for(std::size_t{0}, sources.size(), [&](std::size_t k) {
     try {
-      const std::vector<float> depth = read_exact_depth(ctx.dataset, sources[k]);
-      std::size_t stride = 1;
-      if (options.max_points > 0) {
-        std::size_t valid = 0;
-        for (float z : depth) valid += z > 0;
-        stride = std::max<std::size_t>(1, (valid + options.max_points - 1) / options.max_points);
-      }
-      ctx.points[sources[k]] = std::make_unique<SourcePoints>(make_source_points(back_project(depth, ctx.dataset.intrinsics, stride)));
+      ctx.points[sources[k]] = std::make_unique<SourcePoints>(make_source_points(exact_view_points(ctx.dataset, sources[k], options.max_points)));
     } catch (const std::exception& e) {
       errors[k] = e.what();
     }
@@ -96,7 +113,7 @@ void prepare_points(DatasetContext& ctx, const EvalOptions& options) {
   ctx.points_ready = true;
 }
 
-// Every view's exact depth back-projected into the world frame, once per dataset.
+// Every view's exact points in the world frame, once per dataset.
 const std::vector<Vec3d>& exact_surface(DatasetContext& ctx) {
   if (ctx.surface) return *ctx.surface;
   const std::size_t n = ctx.dataset.views.size();
@@ -105,7 +122,7 @@ const std::vector<Vec3d>& exact_surface(DatasetContext& ctx) {
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t v) {
     try {
       const Mat4d& T = ctx.dataset.views[v].T_world_camera;
-      per_view[v] = back_project(read_exact_depth(ctx.dataset, v), ctx.dataset.intrinsics, 1);
+      per_view[v] = exact_view_points(ctx.dataset, v, 0);
       for (Vec3d& p : per_view[v]) p = T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>();
     } catch (const std::exception& e) {
       errors[v] = e.what();

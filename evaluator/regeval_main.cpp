@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   app.add_option("--ortho-tolerance", opt.ortho_tolerance, "Rotation defect |R^T R - I|_F accepted without repair")->capture_default_str();
   app.add_option("--repair-limit", opt.repair_limit, "Larger defects up to this are re-orthonormalised (SVD) and flagged; above: invalid_output")
       ->capture_default_str();
-  app.add_option("--max-points", opt.max_points, "Subsample the exact source points to at most this many (raster-order stride; 0 = all)")
+  app.add_option("--max-points", opt.max_points, "Subsample the exact source points to at most this many (raster- or scan-order stride; 0 = all)")
       ->capture_default_str();
   app.add_option("--failed-as", failed_as, "Errors of failed/missing rows: nan (left out of error statistics) | initial (Fontana)")
       ->check(CLI::IsMember({"nan", "initial"}))

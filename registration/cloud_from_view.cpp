@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <fstream>
 #include <limits>
 #include <numeric>
 #include <string>
@@ -95,7 +94,7 @@ DepthNoise dataset_depth_noise(const Dataset& dataset) {
 }
 
 Cloud cloud_from_view(const Dataset& dataset, std::size_t view) {
-  if (!dataset.view(view).scan.empty()) return cloud_from_scan(dataset, view);
+  if (dataset.is_scan()) return cloud_from_scan(dataset, view);
   const std::vector<float> depth = read_measured_depth(dataset, view);
   std::vector<std::uint8_t> rgb;
   if (!dataset.view(view).rgb.empty()) rgb = read_color(dataset, view);
@@ -104,16 +103,13 @@ Cloud cloud_from_view(const Dataset& dataset, std::size_t view) {
 
 namespace {
 
-/// The sensor block (model + parameters) of scan view `view`: the manifest's `sensor`, or its
-/// `cross_sensor` when the view names that model.
+/// The sensor block (model + parameters) of scan view `view`: the manifest's `cross_sensor` when
+/// the view names that model, else its `sensor`.
 const nlohmann::json& scan_sensor(const Dataset& dataset, std::size_t view) {
   const nlohmann::json& m = dataset.manifest;
-  const std::string where = (dataset.root / "dataset.json").string();
-  std::string model;
-  if (m.contains("views") && m.at("views").size() > view && m.at("views")[view].contains("sensor"))
-    model = m.at("views")[view].at("sensor").get<std::string>();
+  const std::string& model = dataset.view(view).sensor;
   if (m.contains("cross_sensor") && m.at("cross_sensor").value("model", std::string()) == model) return m.at("cross_sensor");
-  if (!m.contains("sensor")) throw Error(where + ": missing field 'sensor'");
+  if (!m.contains("sensor")) throw Error((dataset.root / "dataset.json").string() + ": missing field 'sensor'");
   return m.at("sensor");
 }
 
@@ -149,60 +145,6 @@ Cloud cloud_from_scan(const Dataset& dataset, std::size_t view) {
     cloud.covariances.push_back(sigma_r * sigma_r * dd + lateral * lateral * (Mat3d::Identity() - dd));
   }
   return cloud;
-}
-
-bool is_scan_dataset(const std::filesystem::path& dir) {
-  const std::filesystem::path file = dir / "dataset.json";
-  std::ifstream in(file, std::ios::binary);
-  if (!in) return false;
-  try {
-    const nlohmann::json m = nlohmann::json::parse(in);
-    return m.is_object() && m.value("output", std::string()) == "scan";
-  } catch (const std::exception&) {
-    return false;  // open_dataset reports the broken file
-  }
-}
-
-Dataset open_any_dataset(const std::filesystem::path& dir) {
-  if (!is_scan_dataset(dir)) return open_dataset(dir);
-  const std::filesystem::path file = dir / "dataset.json";
-  const std::string where = file.string();
-  std::ifstream in(file, std::ios::binary);
-  Dataset d;
-  d.root = dir;
-  try {
-    d.manifest = nlohmann::json::parse(in);
-  } catch (const std::exception& e) {
-    throw Error(where + ": not JSON: " + e.what());
-  }
-  const nlohmann::json& m = d.manifest;
-  if (m.value("format_version", 0.0) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
-  if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = m.at("sensor").value("model", std::string());
-  if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = m.at("scene").value("sha256", std::string());
-  if (!m.contains("views") || !m.at("views").is_array()) throw Error(where + ": field 'views' is missing or not an array");
-  const nlohmann::json& views = m.at("views");
-  for (std::size_t i = 0; i < views.size(); ++i) {
-    const std::string vw = where + ": views[" + std::to_string(i) + "]";
-    const nlohmann::json& v = views[i];
-    if (!v.contains("index") || v.at("index") != i) throw Error(vw + ": field 'index' is not " + std::to_string(i));
-    if (!v.contains("T_world_sensor") || !v.at("T_world_sensor").is_array() || v.at("T_world_sensor").size() != 16)
-      throw Error(vw + ": field 'T_world_sensor' is not 16 numbers");
-    DatasetView view;
-    view.index = i;
-    for (std::size_t e = 0; e < 16; ++e) {
-      const nlohmann::json& x = v.at("T_world_sensor")[e];
-      if (!x.is_number() || !std::isfinite(x.get<double>()))
-        throw Error(vw + ": T_world_sensor[" + std::to_string(e) + "] is not a finite number");
-      view.T_world_camera(static_cast<int>(e / 4), static_cast<int>(e % 4)) = x.get<double>();
-    }
-    const Mat3d R = view.T_world_camera.topLeftCorner<3, 3>();
-    if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
-      throw Error(vw + ": T_world_sensor is not a rigid transform");
-    if (!v.contains("scan") || !v.at("scan").is_string()) throw Error(vw + ": field 'scan' is missing");
-    view.scan = dir / v.at("scan").get<std::string>();
-    d.views.push_back(std::move(view));
-  }
-  return d;
 }
 
 Cloud cloud_from_ply(const std::filesystem::path& path) {

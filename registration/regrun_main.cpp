@@ -263,7 +263,7 @@ int main(int argc, char** argv) {
       registrations.push_back(make_registration(m, params[m]));
     }
 
-    const Dataset ds = open_any_dataset(opt.dataset);  // image or scan dataset
+    const Dataset ds = open_dataset(opt.dataset);  // image or scan dataset
     // problems.csv as written, without the reader's view check: a problem naming a view that
     // does not exist becomes that problem's failed status, not an error of the whole run.
     const fs::path problems_csv = ds.root / "problems.csv";

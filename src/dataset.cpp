@@ -5,6 +5,7 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/scan_ply.hpp"
 
 namespace synthreg {
 
@@ -22,6 +23,25 @@ double number(const nlohmann::json& object, const char* name, const std::string&
   if (!value.is_number() || !std::isfinite(value.get<double>()))
     throw Error(where + ": field '" + name + "' is not a finite number");
   return value.get<double>();
+}
+
+// A view's 4×4 pose, row-major: 16 finite numbers forming a rigid transform (RᵀR = I to 1e-6, det R > 0).
+Mat4d pose(const nlohmann::json& view, const char* name, const std::string& where) {
+  const nlohmann::json& values = field(view, name, where);
+  if (!values.is_array() || values.size() != 16)
+    throw Error(where + ": field '" + name + "' is not 16 numbers" +
+                (values.is_array() ? " (it has " + std::to_string(values.size()) + ")" : ""));
+  Mat4d T;
+  for (std::size_t e = 0; e < 16; ++e) {
+    if (!values[e].is_number() || !std::isfinite(values[e].get<double>()))
+      throw Error(where + ": " + name + "[" + std::to_string(e) + "] is not a finite number");
+    T(static_cast<int>(e / 4), static_cast<int>(e % 4)) = values[e].get<double>();
+  }
+  const Mat3d R = T.topLeftCorner<3, 3>();
+  if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-6 || R.determinant() < 0 ||
+      T.row(3) != Eigen::RowVector4d(0, 0, 0, 1))
+    throw Error(where + ": " + name + " is not a rigid transform");
+  return T;
 }
 
 fs::path optional_file(const fs::path& root, const nlohmann::json& view, const char* name) {
@@ -58,47 +78,58 @@ Dataset open_dataset(const fs::path& dir) {
   if (!m.is_object() || m.value("format", std::string()) != "synthreg-dataset")
     throw Error(where + ": field 'format' is not \"synthreg-dataset\"");
   if (number(m, "format_version", where) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
-
-  const nlohmann::json& k = field(m, "intrinsics", where);
-  const std::string kw = where + ": intrinsics";
-  d.intrinsics.width = static_cast<int>(number(k, "width", kw));
-  d.intrinsics.height = static_cast<int>(number(k, "height", kw));
-  d.intrinsics.fx = number(k, "fx", kw);
-  d.intrinsics.fy = number(k, "fy", kw);
-  d.intrinsics.cx = number(k, "cx", kw);
-  d.intrinsics.cy = number(k, "cy", kw);
-  d.intrinsics.validate(kw);
-  if (m.contains("depth_png")) d.depth_scale = number(m.at("depth_png"), "scale", where + ": depth_png");
-  if (!(d.depth_scale > 0)) throw Error(where + ": depth_png.scale must be positive");
+  if (m.contains("output")) {
+    const nlohmann::json& output = m.at("output");
+    if (output != "scan") throw Error(where + ": field 'output' is " + output.dump() + ", expected \"scan\" (or absent for images)");
+    d.output = DatasetOutput::scan;
+  }
   if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = m.at("sensor").value("model", std::string());
   if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = m.at("scene").value("sha256", std::string());
 
+  if (!d.is_scan()) {
+    const nlohmann::json& k = field(m, "intrinsics", where);
+    const std::string kw = where + ": intrinsics";
+    d.intrinsics.width = static_cast<int>(number(k, "width", kw));
+    d.intrinsics.height = static_cast<int>(number(k, "height", kw));
+    d.intrinsics.fx = number(k, "fx", kw);
+    d.intrinsics.fy = number(k, "fy", kw);
+    d.intrinsics.cx = number(k, "cx", kw);
+    d.intrinsics.cy = number(k, "cy", kw);
+    d.intrinsics.validate(kw);
+    if (m.contains("depth_png")) d.depth_scale = number(m.at("depth_png"), "scale", where + ": depth_png");
+    if (!(d.depth_scale > 0)) throw Error(where + ": depth_png.scale must be positive");
+  }
+
   const nlohmann::json& views = field(m, "views", where);
   if (!views.is_array()) throw Error(where + ": field 'views' is not an array");
+  // Images: camera-to-world; scans: sensor-to-world. Either is the frame of the view's points.
+  const char* pose_field = d.is_scan() ? "T_world_sensor" : "T_world_camera";
   for (std::size_t i = 0; i < views.size(); ++i) {
     const nlohmann::json& v = views[i];
     const std::string vw = where + ": views[" + std::to_string(i) + "]";
     DatasetView view;
     view.index = i;
     if (number(v, "index", vw) != static_cast<double>(i)) throw Error(vw + ": field 'index' is not " + std::to_string(i));
-    const nlohmann::json& pose = field(v, "T_world_camera", vw);
-    if (!pose.is_array() || pose.size() != 16) throw Error(vw + ": field 'T_world_camera' is not 16 numbers");
-    for (std::size_t e = 0; e < 16; ++e) {
-      if (!pose[e].is_number() || !std::isfinite(pose[e].get<double>()))
-        throw Error(vw + ": T_world_camera[" + std::to_string(e) + "] is not a finite number");
-      view.T_world_camera(static_cast<int>(e / 4), static_cast<int>(e % 4)) = pose[e].get<double>();
+    view.T_world_camera = pose(v, pose_field, vw);
+    view.sensor = d.sensor;
+    if (v.contains("sensor")) {
+      if (!v.at("sensor").is_string() || v.at("sensor").get<std::string>().empty())
+        throw Error(vw + ": field 'sensor' is not a model name");
+      view.sensor = v.at("sensor").get<std::string>();
     }
-    const Mat3d R = view.T_world_camera.topLeftCorner<3, 3>();
-    if ((R.transpose() * R - Mat3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
-      throw Error(vw + ": T_world_camera is not a rigid transform");
-    view.rgb = optional_file(dir, v, "rgb");
-    view.depth = optional_file(dir, v, "depth");
-    view.gt_depth = optional_file(dir, v, "gt_depth");
-    view.gt_range = optional_file(dir, v, "gt_range");
-    view.gt_normal = optional_file(dir, v, "gt_normal");
-    view.gt_instance = optional_file(dir, v, "gt_instance");
-    view.cloud = optional_file(dir, v, "cloud");
-    view.scan = optional_file(dir, v, "scan");
+    if (d.is_scan()) {
+      const nlohmann::json& scan = field(v, "scan", vw);
+      if (!scan.is_string() || scan.get<std::string>().empty()) throw Error(vw + ": field 'scan' is not a file name");
+      view.scan = dir / scan.get<std::string>();
+    } else {
+      view.rgb = optional_file(dir, v, "rgb");
+      view.depth = optional_file(dir, v, "depth");
+      view.gt_depth = optional_file(dir, v, "gt_depth");
+      view.gt_range = optional_file(dir, v, "gt_range");
+      view.gt_normal = optional_file(dir, v, "gt_normal");
+      view.gt_instance = optional_file(dir, v, "gt_instance");
+      view.cloud = optional_file(dir, v, "cloud");
+    }
     d.views.push_back(std::move(view));
   }
   return d;
@@ -148,6 +179,22 @@ std::vector<float> read_exact_depth(const Dataset& dataset, std::size_t view) {
   const DatasetView& v = dataset.view(view);
   if (v.gt_depth.empty()) throw Error((dataset.root / "dataset.json").string() + ": view " + std::to_string(view) + " has no exact depth");
   return read_depth_image(v.gt_depth, dataset.intrinsics.width, dataset.intrinsics.height, 1.0);
+}
+
+std::vector<Vec3d> read_exact_scan_points(const Dataset& dataset, std::size_t view) {
+  const DatasetView& v = dataset.view(view);
+  if (v.scan.empty()) throw Error((dataset.root / "dataset.json").string() + ": view " + std::to_string(view) + " has no scan");
+  const Scan scan = read_scan_ply(v.scan);
+  std::vector<Vec3d> points;
+  points.reserve(scan.points.size());
+  for (std::size_t i = 0; i < scan.points.size(); ++i) {
+    const ScanPoint& p = scan.points[i];
+    // No return (range 0), no exact surface on the beam axis (range_gt 0) or a broken record.
+    if (!(std::isfinite(p.range) && p.range > 0.f && std::isfinite(p.range_gt) && p.range_gt > 0.f && p.point.allFinite()))
+      continue;
+    points.push_back(scan.exact_point(i));
+  }
+  return points;
 }
 
 std::vector<std::uint8_t> read_color(const Dataset& dataset, std::size_t view) {

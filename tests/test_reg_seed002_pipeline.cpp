@@ -12,15 +12,19 @@
 // 0.2 m along the street on one problem). iterations.csv must show the RMSE falling: the last
 // RMSE at most the first, and no rise of more than 5 % between iterations.
 //
-// The true error is computed here from estimates.csv and the dataset's poses, because regeval
-// (evaluator/) opens datasets with synthreg::open_dataset, which does not read scan manifests yet;
-// once it does, regeval's pose metrics report the same numbers.
+// The true error is computed here from estimates.csv and the dataset's T_world_sensor poses, and
+// then regeval scores the same results: its RRE / RTE per problem must equal ours to 1e-9, none
+// re-orthonormalised, its exact RMSE over the vlp16 scan's exact points (beam direction ·
+// range_gt) is finite, and report.html has the RMSE-vs-iteration plot from iterations.csv.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <sstream>
 #include <string>
 
 #include "synthreg/problems_io.hpp"
@@ -37,6 +41,7 @@ namespace {
 using namespace test_shapes;
 
 int run(const std::string& cmd) { return test::run_status(cmd); }
+
 
 #ifdef SYNTHREG_REGRUN
 TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
@@ -63,7 +68,9 @@ TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
       cmd += std::string(" --param ") + m + "." + kv;
   ASSERT_EQ(run(cmd + log), 0) << cmd;
 
-  const Dataset d = open_any_dataset(ds);
+  const Dataset d = open_dataset(ds);
+  ASSERT_TRUE(d.is_scan());
+  std::map<std::pair<std::string, std::uint64_t>, std::pair<double, double>> ours;  // (method, id) → (RRE °, RTE m)
   std::map<std::uint64_t, Problem> problems;
   for (const Problem& p : read_problems_csv(ds / "problems.csv")) problems[p.id] = p;
   for (const char* m : {"icp_p2p", "icp_p2l", "gicp"}) {
@@ -73,6 +80,7 @@ TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
       ASSERT_EQ(e.status, "ok") << m << " problem " << e.id << ": " << e.reason;
       const Problem& p = problems.at(e.id);
       const auto [rre, rte] = pose_error(e.T_target_source, d.T_target_source(p.source, p.target));
+      ours[{m, e.id}] = {rre, rte};
       std::printf("[ measured ] %s problem %llu (%zu -> %zu): RRE %.4f deg, RTE %.2f mm\n", m,
                   static_cast<unsigned long long>(e.id), p.source, p.target, rre, 1e3 * rte);
       if (std::string(m) == "icp_p2p") continue;
@@ -90,6 +98,36 @@ TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
         EXPECT_LE(curve[k], 1.05 * curve[k - 1] + 1e-4) << m << " problem " << id << " iteration " << k;
     }
   }
+
+#ifdef SYNTHREG_REGEVAL
+  // regeval reads the scan dataset and reports the same true pose errors.
+  const std::string regeval = std::string(SYNTHREG_REGEVAL) + " " + results.string() + " --dataset " + ds.string() + " -q";
+  ASSERT_EQ(run(regeval + log), 0) << regeval;
+  std::size_t scored = 0;
+  for (const auto& row : test::read_csv(results / "report" / "per_problem.csv")) {
+    const std::string& m = row.at("method");
+    const std::uint64_t id = std::stoull(row.at("id"));
+    const auto it = ours.find({m, id});
+    if (it == ours.end()) continue;  // a problem regrun was not asked to run (status missing)
+    ++scored;
+    EXPECT_EQ(row.at("status"), "ok") << m << " " << id;
+    EXPECT_EQ(row.at("repaired"), "0") << m << " " << id;
+    EXPECT_NEAR(std::stod(row.at("rre_deg")), it->second.first, 1e-9) << m << " problem " << id;
+    EXPECT_NEAR(std::stod(row.at("rte_m")), it->second.second, 1e-9) << m << " problem " << id;
+    const double rmse = std::stod(row.at("rmse_m"));
+    EXPECT_TRUE(std::isfinite(rmse) && rmse > 0.0) << m << " problem " << id;
+    EXPECT_EQ(std::stoul(row.at("points")), d.manifest["views"][problems.at(id).source]["points"].get<std::size_t>());
+  }
+  EXPECT_EQ(scored, ours.size());
+  // The RMSE-vs-iteration plot, with a curve for every method.
+  const std::string html = test::read_text(results / "report" / "report.html");
+  const std::size_t plot = html.find("id=\"plot-rmse-vs-iteration\"");
+  ASSERT_NE(plot, std::string::npos);
+  const std::string svg = html.substr(plot, html.find("</svg>", plot) - plot);
+  EXPECT_EQ(svg.find("no data"), std::string::npos);
+  for (const char* m : {"icp_p2p", "icp_p2l", "gicp"})
+    EXPECT_NE(svg.find(std::string(">") + m + " (median over problems)<"), std::string::npos) << m;
+#endif
 }
 #endif
 

@@ -24,6 +24,8 @@
 
 namespace fs = std::filesystem;
 using namespace synthreg;
+using test::CsvRow;
+using test::read_csv;
 using test::RunResult;
 using test::read_text;
 using test::run_command;
@@ -38,27 +40,6 @@ const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 RunResult run_cmd(const std::string& cmd_line, const fs::path& log) { return run_command(cmd_line, log); }
 
 
-using CsvRow = std::map<std::string, std::string>;
-std::vector<CsvRow> read_csv(const fs::path& p) {
-  std::ifstream in(p);
-  std::vector<CsvRow> rows;
-  std::vector<std::string> header;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    if (line.back() == ',') cells.emplace_back();
-    if (header.empty()) {
-      header = cells;
-      continue;
-    }
-    CsvRow r;
-    for (std::size_t k = 0; k < header.size() && k < cells.size(); ++k) r[header[k]] = cells[k];
-    rows.push_back(r);
-  }
-  return rows;
-}
 
 double num(const CsvRow& r, const std::string& key) { return std::stod(r.at(key)); }
 

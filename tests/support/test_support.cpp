@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <atomic>
 #include <fstream>
+#include <sstream>
 #include <iterator>
 #include <cmath>
 #include <numbers>
@@ -132,6 +133,27 @@ Scene make_sphere_scene(const Vec3d& c, double r, int rings, int segments) {
   scene.meshes.push_back(std::move(mesh));
   scene.instance_names.push_back("sphere");
   return scene;
+}
+
+std::vector<CsvRow> read_csv(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::vector<CsvRow> rows;
+  std::vector<std::string> header;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    if (line.back() == ',') cells.emplace_back();
+    if (header.empty()) {
+      header = cells;
+      continue;
+    }
+    CsvRow row;
+    for (std::size_t k = 0; k < header.size() && k < cells.size(); ++k) row[header[k]] = cells[k];
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 }  // namespace synthreg::test

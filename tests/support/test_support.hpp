@@ -2,6 +2,7 @@
 // Helpers shared by the tests: temporary folders and small procedural scenes.
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,12 @@ struct RunResult {
 [[nodiscard]] RunResult run_command(const std::string& command_line, const std::filesystem::path& log);
 /// Runs `command_line` through the shell as is; its exit code, -1 if it did not exit normally.
 [[nodiscard]] int run_status(const std::string& command_line);
+
+/// One row of a CSV file with a header line: column name → cell.
+using CsvRow = std::map<std::string, std::string>;
+/// The rows of a CSV file whose first non-comment line is the header ('#' lines and empty lines
+/// skipped; a trailing comma is an empty last cell). Empty if the file cannot be read.
+[[nodiscard]] std::vector<CsvRow> read_csv(const std::filesystem::path& path);
 
 /// Expects load_scene(path) to throw synthreg::Error whose message names the file and holds `fragment`.
 void expect_load_error(const std::filesystem::path& path, const std::string& fragment, const LoadOptions& options = {});

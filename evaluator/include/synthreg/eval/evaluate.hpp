@@ -25,7 +25,7 @@ struct EvalOptions {
   double recall_rmse_m = 0.2;              ///< registration recall: rmse_m < this (3DMatch, exact RMSE)
   double ortho_tolerance = 1e-6;           ///< rotation defect ‖RᵀR − I‖_F accepted as is
   double repair_limit = 1e-2;              ///< ... repaired (SVD) and flagged up to this, invalid above
-  std::size_t max_points = 0;              ///< 0: every exact source point; else a raster-order stride subsample to at most this
+  std::size_t max_points = 0;              ///< 0: every exact source point; else a raster (scans: firing) order stride subsample to at most this
   Alignment alignment = Alignment::umeyama_se3;
   DepthRange depth_range;
   ReconOptions recon;                      ///< fused.ply scoring: τ and the voxel size
@@ -71,7 +71,8 @@ struct TrajectoryRow {
 };
 
 /// A method's fused cloud (fused.ply) against the exact surface: the union of every view's
-/// exact depth back-projected into the world frame.
+/// exact points in the world frame (image views: exact depth back-projected; scan views: beam
+/// direction · range_gt).
 struct ReconRow {
   std::string method, dataset, file;
   std::string alignment;   ///< the trajectory's alignment applied to the cloud, or "none" (dataset world frame)

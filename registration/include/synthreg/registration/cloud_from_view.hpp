@@ -40,7 +40,7 @@ inline constexpr double kMaxCovarianceIncidence = 1.4;  // rad, ≈ 80°
 [[nodiscard]] DepthNoise dataset_depth_noise(const Dataset& dataset);
 
 /// cloud_from_depth of a dataset view's measured depth and colour; for a scan dataset's view
-/// (DatasetView::scan set) cloud_from_scan instead.
+/// (Dataset::is_scan) cloud_from_scan instead.
 [[nodiscard]] Cloud cloud_from_view(const Dataset& dataset, std::size_t view);
 
 /// A LiDAR / TLS view (scan/NNNNNN.ply, docs/dataset_format.md "Scans"): the measured points in
@@ -48,15 +48,6 @@ inline constexpr double kMaxCovarianceIncidence = 1.4;  // rad, ≈ 80°
 /// (σ_r = the view's sensor `range_sigma`) and (r·div/2)² across it (the footprint radius of the
 /// `divergence_mrad` beam at range r). No colours, no pixels.
 [[nodiscard]] Cloud cloud_from_scan(const Dataset& dataset, std::size_t view);
-
-/// True if `dir/dataset.json` is a scan dataset ("output": "scan").
-[[nodiscard]] bool is_scan_dataset(const std::filesystem::path& dir);
-
-/// open_dataset for image datasets; for scan datasets (whose manifest has no intrinsics and
-/// names poses T_world_sensor) the same Dataset with views[i].T_world_camera = T_world_sensor,
-/// views[i].scan set, and intrinsics left empty. Throws synthreg::Error naming the field.
-/// (Stop-gap until synthreg::open_dataset reads scan manifests itself.)
-[[nodiscard]] Dataset open_any_dataset(const std::filesystem::path& dir);
 
 /// A PLY's points, normals (if any) and colours (if any, made linear). No covariances, no pixels.
 [[nodiscard]] Cloud cloud_from_ply(const std::filesystem::path& path);
