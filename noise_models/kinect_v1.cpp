@@ -5,10 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <utility>
+#include <span>
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
 #include "synthreg/error.hpp"
@@ -23,44 +24,61 @@ namespace {
 /// Rec. 709 luminance of a linear RGB albedo: a stand-in for the IR reflectance at 830 nm.
 double luminance(const Vec3f& c) { return 0.2126 * c.x() + 0.7152 * c.y() + 0.0722 * c.z(); }
 
-/// Runs body(v) for every image row on at most the caster's thread count. Every row writes
-/// only its own pixels, so the result does not depend on the schedule.
+/// Runs body(r) for every row r in [0, count) (image rows or 4-pixel block rows) in `arena`
+/// (sized to the caster's thread count). Every row writes only its own pixels, so the result
+/// does not depend on the schedule.
 template <class Body>
-void for_rows(int threads, int height, const Body& body) {
-  tbb::task_arena arena(threads > 0 ? threads : int{tbb::task_arena::automatic});
+void for_rows(tbb::task_arena& arena, int count, const Body& body) {
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, height), [&](const tbb::blocked_range<int>& rows) {
+    tbb::parallel_for(tbb::blocked_range<int>(0, count), [&](const tbb::blocked_range<int>& rows) {
       for (int v = rows.begin(); v != rows.end(); ++v) body(v);
     });
   });
 }
 
-/// Bilinear sample of a colour image at continuous pixel (x, y); 0 outside the image, whose
-/// pixels cover [-0.5, w - 0.5) x [-0.5, h - 0.5) (centres at integers); clamped at the border.
-Vec3f sample_color(const std::vector<Vec3f>& image, int w, int h, double x, double y) {
-  if (!(x >= -0.5 && y >= -0.5 && x < w - 0.5 && y < h - 0.5)) return Vec3f::Zero();
+/// Linear sample of row v of a colour image at continuous column x: the bilinear sample at
+/// (x, v), whose vertical weight is 0. 0 outside the image, whose pixels cover [-0.5, w - 0.5)
+/// (centres at integers); clamped at the border.
+Vec3f sample_color_row(const std::vector<Vec3f>& image, int w, int h, double x, int v) {
+  if (!(x >= -0.5 && x < w - 0.5) || v < 0 || v >= h) return Vec3f::Zero();
   x = std::clamp(x, 0.0, static_cast<double>(w - 1));
-  y = std::clamp(y, 0.0, static_cast<double>(h - 1));
-  const int x0 = std::min(static_cast<int>(x), w - 1), y0 = std::min(static_cast<int>(y), h - 1);
-  const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-  const auto ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
-  const auto at = [&](int u, int v) -> const Vec3f& {
-    return image[static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u)];
-  };
-  return (1.f - ay) * ((1.f - ax) * at(x0, y0) + ax * at(x1, y0)) + ay * ((1.f - ax) * at(x0, y1) + ax * at(x1, y1));
+  const int x0 = std::min(static_cast<int>(x), w - 1), x1 = std::min(x0 + 1, w - 1);
+  const auto ax = static_cast<float>(x - x0);
+  const std::size_t row = static_cast<std::size_t>(v) * static_cast<std::size_t>(w);
+  return (1.f - ax) * image[row + static_cast<std::size_t>(x0)] + ax * image[row + static_cast<std::size_t>(x1)];
 }
 
-/// Two independent standard normals of item `index` from one Philox block (Box-Muller, both
-/// the cosine and the sine branch): half the cost of two KeyedRng::normal calls.
-std::pair<double, double> normal_pair(const KeyedRng& rng, std::uint64_t index) {
-  const auto bits = rng.bits(index, 0);
-  const auto open_unit = [](std::uint32_t hi, std::uint32_t lo) {
-    const std::uint64_t x = (static_cast<std::uint64_t>(hi) << 21) ^ (lo >> 11);
-    return (static_cast<double>(x & ((std::uint64_t{1} << 53) - 1)) + 0.5) * 0x1.0p-53;
-  };
-  const double r = std::sqrt(-2.0 * std::log(open_unit(bits[0], bits[1])));
-  const double a = 2.0 * std::numbers::pi * open_unit(bits[2], bits[3]);
-  return {r * std::cos(a), r * std::sin(a)};
+/// The three standard normals of one pixel: lateral jitter (u, v) and axial noise.
+struct PixelNormals {
+  double u = 0.0, v = 0.0, axial = 0.0;
+};
+
+/// PixelNormals of item `index` from one Philox block: Box-Muller twice (Box & Muller 1958),
+/// the cosine and sine branch of the first pair and the cosine of the second. The 128 bits
+/// split into two 40-bit radius uniforms and two 24-bit angle uniforms, all on the open
+/// interval (0, 1): the radius reaches sqrt(-2 ln 2^-41) = 7.5 σ (a tail of 5e-14 left out,
+/// 8.6 σ with 53 bits) and the angle grid is 2π/2^24, so the draws are standard normals to
+/// well beyond anything a dataset can resolve, at one block instead of two.
+PixelNormals pixel_normals(const KeyedRng& rng, std::uint64_t index) {
+  const auto w = rng.bits(index, 0);
+  const auto open_unit_40 = [](std::uint64_t x) { return (static_cast<double>(x) + 0.5) * 0x1p-40; };
+  const auto open_unit_24 = [](std::uint64_t x) { return (static_cast<double>(x) + 0.5) * 0x1p-24; };
+  const std::uint64_t radius_a = (std::uint64_t{w[0]} << 8) | (w[2] >> 24);
+  const std::uint64_t radius_b = (std::uint64_t{w[1]} << 8) | ((w[2] >> 16) & 0xFFu);
+  const std::uint64_t angle_a = (std::uint64_t{w[2] & 0xFFFFu} << 8) | (w[3] >> 24);
+  const std::uint64_t angle_b = w[3] & 0xFFFFFFu;
+  const double ra = std::sqrt(-2.0 * std::log(open_unit_40(radius_a)));
+  const double rb = std::sqrt(-2.0 * std::log(open_unit_40(radius_b)));
+  const double aa = 2.0 * std::numbers::pi * open_unit_24(angle_a);
+  const double ab = 2.0 * std::numbers::pi * open_unit_24(angle_b);
+  return {ra * std::cos(aa), ra * std::sin(aa), rb * std::cos(ab)};
+}
+
+/// Nguyen et al. 2012 axial σ (kinect_v1_sigma_axial, src/sensor_noise.cpp) with its two
+/// costly parts passed in: g = θ/(π/2 − θ), shared with σ_L, and 1/√z from the inverse depth
+/// the lateral lookup already has.
+double sigma_axial_of(double z, double inv_sqrt_z, double g) {
+  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 * inv_sqrt_z * g * g;
 }
 
 /// Where pixel (u, v)'s shadow ray goes in the ray array: 4x4 pixel blocks in raster order of
@@ -71,16 +89,17 @@ struct ShadowSlots {
   int blocks_x = 0, blocks_y = 0;
   ShadowSlots(int w, int h) : blocks_x((w + 3) / 4), blocks_y((h + 3) / 4) {}
   [[nodiscard]] std::size_t size() const { return 16 * static_cast<std::size_t>(blocks_x) * static_cast<std::size_t>(blocks_y); }
-  [[nodiscard]] std::size_t operator()(int u, int v) const {
-    const auto block = static_cast<std::size_t>(v / 4) * static_cast<std::size_t>(blocks_x) + static_cast<std::size_t>(u / 4);
-    return 16 * block + static_cast<std::size_t>(4 * (v % 4) + u % 4);
+  [[nodiscard]] std::size_t operator()(int u, int v) const {  // u, v >= 0
+    const auto uu = static_cast<std::size_t>(u), vv = static_cast<std::size_t>(v);
+    return 16 * ((vv >> 2) * static_cast<std::size_t>(blocks_x) + (uu >> 2)) + 4 * (vv & 3u) + (uu & 3u);
   }
 };
 
 /// Working buffers of one measure() call.
 struct Scratch {
   std::vector<float> theta;              ///< incidence angle, radians
-  std::vector<std::uint8_t> measurable;  ///< steps 1a and 1b passed
+  std::vector<double> inv_depth;         ///< 1 / exact depth where measurable (else unspecified)
+  std::vector<std::uint8_t> measurable;  ///< step 1a passed (1b is `blocked`, read in place)
   std::vector<WorldRay> rays;            ///< shadow ray of each pixel, in 4x4 block order (ShadowSlots)
   std::vector<std::uint8_t> blocked;     ///< its answer, same order
   Frame rgb;                             ///< the colour camera's render
@@ -145,6 +164,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
                 " does not match the intrinsics " + std::to_string(k.width) + "x" + std::to_string(k.height));
   const std::size_t n = exact.size();
   const int threads = context.caster.threads();
+  tbb::task_arena arena(threads > 0 ? threads : int{tbb::task_arena::automatic});  // one per call, for every pass below
   const double max_theta = max_incidence_deg_ * std::numbers::pi / 180.0;
 
   // Per-thread scratch buffers, reused across calls so that a view allocates nothing once the
@@ -156,11 +176,13 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   thread_local Scratch scratch_of_this_thread;
   Scratch& scratch = scratch_of_this_thread;
   std::vector<float>& theta = scratch.theta;
+  std::vector<double>& inv_depth = scratch.inv_depth;
   std::vector<std::uint8_t>& measurable = scratch.measurable;
   std::vector<WorldRay>& rays = scratch.rays;
   std::vector<std::uint8_t>& blocked = scratch.blocked;
   const ShadowSlots slot(w, h);
   theta.resize(n);
+  inv_depth.resize(n);
   measurable.resize(n);
   rays.resize(slot.size());
   blocked.resize(slot.size());
@@ -174,37 +196,48 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   const Mat3d R_world_camera = context.T_world_camera.topLeftCorner<3, 3>();
   const Vec3d t_world_camera = context.T_world_camera.topRightCorner<3, 1>();
   const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
-  for_rows(threads, 4 * slot.blocks_y, [&](int v) {
-    for (int u = 0; u < 4 * slot.blocks_x; ++u) {
-      WorldRay& ray = rays[slot(u, v)];
-      ray = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
-      if (u >= w || v >= h) continue;
-      const std::size_t i = exact.index(u, v);
-      theta[i] = 0.f;
-      measurable[i] = 0;
-      if (!(exact.depth[i] > 0.f)) continue;
-      const Vec3d ray_z1 = k.ray_z1(u, v);
-      const double cos_theta = std::min(1.0, std::abs(ray_z1.normalized().dot(exact.normal[i].cast<double>())));
-      theta[i] = static_cast<float>(std::acos(cos_theta));
-      if (theta[i] > max_theta || luminance(exact.albedo[i]) < min_albedo_) continue;
-      measurable[i] = 1;
-      const Vec3d p_world = R_world_camera * (static_cast<double>(exact.depth[i]) * ray_z1) + t_world_camera;
-      ray = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
-    }
-  });
-  // Step 1b: all shadow rays in one batch, as coherent packets of one 4x4 block each.
-  context.caster.occluded_coherent(rays, blocked);
-  for_rows(threads, h, [&](int v) {
-    for (int u = 0; u < w; ++u) {
-      const std::size_t i = exact.index(u, v);
-      measurable[i] = static_cast<std::uint8_t>(measurable[i] & (blocked[slot(u, v)] ^ 1u));
-    }
-  });
+  const double inv_fx = 1.0 / k.fx, inv_fy = 1.0 / k.fy;
+  // Steps 1a and 1b by block rows (4 image rows, one row of 16-ray packets): a block row's
+  // shadow rays are cast right after they are built, while they are still in cache, in the
+  // same pass (ray order and answers as one batch over the image).
+  const auto step_1 = [&] {
+    for_rows(arena, slot.blocks_y, [&](int block_row) {
+      for (int v = 4 * block_row; v < 4 * block_row + 4; ++v)
+        for (int u = 0; u < 4 * slot.blocks_x; ++u) {
+          WorldRay& ray = rays[slot(u, v)];
+          ray = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
+          if (u >= w || v >= h) continue;
+          const std::size_t i = exact.index(u, v);
+          theta[i] = 0.f;
+          measurable[i] = 0;
+          if (!(exact.depth[i] > 0.f)) continue;
+          const Vec3d ray_z1((u - k.cx) * inv_fx, (v - k.cy) * inv_fy, 1.0);  // k.ray_z1(u, v) without its divisions
+          const double cos_theta =
+              std::min(1.0, std::abs(ray_z1.dot(exact.normal[i].cast<double>())) / std::sqrt(ray_z1.squaredNorm()));
+          theta[i] = std::acos(static_cast<float>(cos_theta));  // θ is kept in float: float acos is enough
+          if (theta[i] > max_theta || luminance(exact.albedo[i]) < min_albedo_) continue;
+          measurable[i] = 1;
+          inv_depth[i] = 1.0 / static_cast<double>(exact.depth[i]);
+          const Vec3d p_world = R_world_camera * (static_cast<double>(exact.depth[i]) * ray_z1) + t_world_camera;
+          ray = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
+        }
+      // Step 1b: this block row's shadow rays as coherent packets of one 4x4 block each.
+      const std::size_t first = slot(0, 4 * block_row), count = 16 * static_cast<std::size_t>(slot.blocks_x);
+      context.caster.occluded_coherent(std::span<const WorldRay>(rays).subspan(first, count),
+                                       std::span<std::uint8_t>(blocked).subspan(first, count));
+    });
+  };
+
+  // Decodable = steps 1a and 1b passed. The shadow answers are read where they are rather than
+  // merged into `measurable` first: one pass over the image (and one wait for it) less.
+  const auto decodable = [&](int u, int v) { return measurable[exact.index(u, v)] != 0 && blocked[slot(u, v)] == 0; };
 
   // Steps 2-5 per pixel.
-  const KeyedRng lateral_rng(context.seed, context.view, RngStream::kLateralNoise);
-  const KeyedRng axial_rng(context.seed, context.view, RngStream::kDepthNoise);
-  const double fb = k.fx * baseline_;
+  const KeyedRng noise_rng(context.seed, context.view, RngStream::kDepthNoise);  // lateral and axial, pixel_normals
+  // Step 4 as z = (s f b) / round(s f b / z): one division each way (s = subpixel).
+  const double sfb = subpixel_ * k.fx * baseline_;
+  const double half_pi = std::numbers::pi / 2;
+  const double fx_offset = k.fx * rgb_offset_x_;
   Measurement m;
   m.depth.assign(n, 0.f);
   m.valid.assign(n, 0);
@@ -213,58 +246,68 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   // first so that the registration below runs in the same pass as the depth steps.
   const bool offset_colour = color_from_ir_ == 0;
   Frame& rgb = scratch.rgb;
-  if (offset_colour) {
+  const auto render_colour = [&] {
     Mat4d T_ir_rgb = Mat4d::Identity();
     T_ir_rgb(0, 3) = rgb_offset_x_;
-    // The IR frame's shading, so colours agree; only the colour buffer is needed.
+    // The IR frame's shading, so colours agree; only the colour buffer is needed, and as a
+    // measurement (Embree's float hit is enough for a simulated colour camera).
     RenderOptions options = context.render;
-    options.buffers = RenderBuffers::kColor;
+    options.buffers = RenderBuffers::kColorMeasurement;
     context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
-    m.color.assign(n, Vec3f::Zero());
-  } else {
-    m.color = exact.color;  // color_from_ir=1: the exact colour of the IR centre
-  }
-  for_rows(threads, h, [&](int v) {
+  };
+  // The colour camera does not depend on step 1, so both run at once: a thread that would wait
+  // for the other at the end of one of them works on the other one instead.
+  if (offset_colour) arena.execute([&] { tbb::parallel_invoke(render_colour, step_1); });
+  else step_1();
+  if (offset_colour) m.color.assign(n, Vec3f::Zero());
+  else m.color = exact.color;  // color_from_ir=1: the exact colour of the IR centre
+  for_rows(arena, h, [&](int v) {
     for (int u = 0; u < w; ++u) {
       const std::size_t i = exact.index(u, v);
       // Steps 2-5: writes m.depth[i] and m.valid[i] when the pixel is measured.
       [&] {
-        if (!measurable[i]) return;
+        if (!decodable(u, v)) return;
         const double th = theta[i];
+        const double g = th / (half_pi - th);  // Nguyen's θ/(π/2 − θ), in both σ_L and σ_z
         // Step 2: lateral noise as a jittered lookup of the exact depth image (as Barron & Malik /
-        // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) from Nguyen 2012).
-        const double s_lat = lateral_scale_ * sigma_lateral_px(th);
-        const auto [n_u, n_v] = normal_pair(lateral_rng, i);
-        const double us = std::clamp(u + s_lat * n_u, 0.0, static_cast<double>(w - 1));
-        const double vs = std::clamp(v + s_lat * n_v, 0.0, static_cast<double>(h - 1));
+        // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) = 0.8 + 0.035 g px from Nguyen 2012).
+        const double s_lat = lateral_scale_ * (0.8 + 0.035 * g);
+        const PixelNormals normal = pixel_normals(noise_rng, i);
+        const double us = std::clamp(u + s_lat * normal.u, 0.0, static_cast<double>(w - 1));
+        const double vs = std::clamp(v + s_lat * normal.v, 0.0, static_cast<double>(h - 1));
         const int u0 = std::min(static_cast<int>(us), w - 1), v0 = std::min(static_cast<int>(vs), h - 1);
         const int u1 = std::min(u0 + 1, w - 1), v1 = std::min(v0 + 1, h - 1);
         const std::size_t q[4] = {exact.index(u0, v0), exact.index(u1, v0), exact.index(u0, v1), exact.index(u1, v1)};
-        double z = 0.0;
-        if (measurable[q[0]] && measurable[q[1]] && measurable[q[2]] && measurable[q[3]]) {
+        double z = 0.0, inv = 0.0;
+        if (decodable(u0, v0) && decodable(u1, v0) && decodable(u0, v1) && decodable(u1, v1)) {
           const double z_lo = std::min({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
           const double z_hi = std::max({exact.depth[q[0]], exact.depth[q[1]], exact.depth[q[2]], exact.depth[q[3]]});
           if (z_hi - z_lo <= edge_threshold_ * z_lo) {
             // Inverse depth is affine in (u, v) on a plane, so this is exact on planar patches.
             const double a = us - u0, b = vs - v0;
-            const double inv = (1 - b) * ((1 - a) / exact.depth[q[0]] + a / exact.depth[q[1]]) +
-                               b * ((1 - a) / exact.depth[q[2]] + a / exact.depth[q[3]]);
+            inv = (1 - b) * ((1 - a) * inv_depth[q[0]] + a * inv_depth[q[1]]) +
+                  b * ((1 - a) * inv_depth[q[2]] + a * inv_depth[q[3]]);
             z = 1.0 / inv;
           }
         }
         if (z == 0.0) {
-          // Across a depth edge or next to an unmeasurable pixel: nearest pixel, never a blend.
-          const std::size_t j = exact.index(static_cast<int>(std::lround(us)), static_cast<int>(std::lround(vs)));
-          if (!measurable[j]) return;
+          // Across a depth edge or next to an unmeasurable pixel: nearest pixel, never a blend
+          // (us, vs >= 0, so adding 0.5 and truncating is std::lround).
+          const int uj = static_cast<int>(us + 0.5), vj = static_cast<int>(vs + 0.5);
+          if (!decodable(uj, vj)) return;
+          const std::size_t j = exact.index(uj, vj);
           z = exact.depth[j];
+          inv = inv_depth[j];
         }
         // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
-        z += axial_scale_ * sigma_axial(z, th) * axial_rng.normal(i);
+        z += axial_scale_ * sigma_axial_of(z, std::sqrt(inv), g) * normal.axial;
         if (!(z > 0.0)) return;
-        // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps).
-        const double d_q = std::round(subpixel_ * fb / z) / subpixel_;
+        // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps), in
+        // steps of 1/subpixel px; rounding half away from zero as std::round (steps > 0).
+        const double steps = sfb / z;
+        const double d_q = steps < 0x1p52 ? static_cast<double>(static_cast<std::int64_t>(steps + 0.5)) : steps;
         if (!(d_q > 0.0)) return;
-        const double z_out = fb / d_q;
+        const double z_out = sfb / d_q;
         // Step 5: working range.
         if (z_out < min_depth_ || z_out > max_depth_) return;
         m.depth[i] = static_cast<float>(z_out);
@@ -275,12 +318,11 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
       // colour camera and takes the colour found there (no visibility test, so a point hidden
       // from the colour camera takes the occluder's colour, as on the device). Pixels without a
       // measurement use the exact surface so that the colour image stays complete.
+      // The colour camera differs only by rgb_offset_x along x, so the point z * ray_z1(u, v)
+      // projects to (u - fx * rgb_offset_x / z, v): a sample along the row.
       const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
       if (!(z > 0.0)) continue;
-      const Vec3d p_rgb = z * k.ray_z1(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0);
-      if (!(p_rgb.z() > 0.0)) continue;
-      const Vec2d px = k.project(p_rgb);
-      m.color[i] = sample_color(rgb.color, w, h, px.x(), px.y());
+      m.color[i] = sample_color_row(rgb.color, w, h, u - fx_offset / z, v);
     }
   });
   return m;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <mutex>
 
 #include "synthreg/error.hpp"
@@ -52,6 +53,12 @@ struct Resolved {
   double b1 = 0.0, b2 = 0.0;            // barycentrics of vertices 1 and 2
 };
 
+// The Lambert lights' directions, normalised once per render (kColorMeasurement).
+struct UnitLights {
+  Vec3f key = Vec3f::Zero();
+  Vec3f fill = Vec3f::Zero();
+};
+
 // The camera-independent part of a pixel: what the surface point is and how it looks.
 struct SurfaceShade {
   std::uint16_t instance = 0;
@@ -88,6 +95,10 @@ struct RayCaster::Impl {
                                            const RenderOptions& options) const;
   void shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len, const Mat3d& R_camera_world,
                    std::uint32_t geom, std::uint32_t prim, float t_embree, const RenderOptions& options) const;
+  // kColorMeasurement on a mesh: the colour at Embree's float hit (barycentrics u, v of
+  // vertices 1 and 2, unnormalised geometric normal ng) of a ray with direction `dir`.
+  [[nodiscard]] Vec3f measured_color(std::uint32_t geom, std::uint32_t prim, float u, float v, const Vec3f& ng,
+                                     const Vec3f& dir, const UnitLights& lights, const RenderOptions& options) const;
 
   template <class F>
   void run(F&& f) const {
@@ -250,7 +261,7 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
                                   const Mat3d& R_camera_world, std::uint32_t geom, std::uint32_t prim, float t_embree,
                                   const RenderOptions& options) const {
   const Resolved r = resolve(o, d, geom, prim, t_embree);
-  const bool color_only = options.buffers == RenderBuffers::kColor;
+  const bool color_only = options.buffers != RenderBuffers::kAll;
   if (!(r.t > 0.0) || !std::isfinite(r.t)) {  // degenerate hit at the camera centre: no surface
     if (color_only) frame.color[i].setZero();
     else frame.clear_pixel(i);
@@ -271,6 +282,40 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
   frame.uv[i] = surface.uv;
   frame.albedo[i] = surface.albedo;
   frame.color[i] = surface.color;
+}
+
+Vec3f RayCaster::Impl::measured_color(std::uint32_t geom, std::uint32_t prim, float u, float v, const Vec3f& ng,
+                                      const Vec3f& dir, const UnitLights& lights, const RenderOptions& options) const {
+  // The albedo as in shade_surface, from float barycentrics clamped as resolve() clamps them.
+  const Mesh& mesh = scene.meshes[geom];
+  const std::uint32_t i0 = mesh.indices[3 * prim], i1 = mesh.indices[3 * prim + 1], i2 = mesh.indices[3 * prim + 2];
+  const float b1 = std::clamp(u, 0.f, 1.f), b2 = std::clamp(v, 0.f, 1.f - b1), b0 = 1.f - b1 - b2;
+  Vec4f base(1.f, 1.f, 1.f, 1.f);
+  if (!mesh.colors.empty()) base = b0 * mesh.colors[i0] + b1 * mesh.colors[i1] + b2 * mesh.colors[i2];
+  if (mesh.material >= 0) {
+    const Material& mat = scene.materials[static_cast<std::size_t>(mesh.material)];
+    base = base.cwiseProduct(mat.base_color);
+    if (mat.base_color_texture >= 0) {
+      const auto& uvs = (mat.texcoord == 1 && !mesh.uv1.empty()) ? mesh.uv1 : mesh.uv0;
+      const Eigen::Vector2f uv = uvs.empty() ? Eigen::Vector2f(0.f, 0.f) : Eigen::Vector2f(b0 * uvs[i0] + b1 * uvs[i1] + b2 * uvs[i2]);
+      base = base.cwiseProduct(sample_texture(scene.textures[static_cast<std::size_t>(mat.base_color_texture)], uv));
+    }
+  }
+  const Vec3f albedo = base.head<3>().cwiseMax(0.f);
+  if (options.shading == Shading::kAlbedo) return albedo;
+  // Shading normal on the side the ray comes from, like the geometric one (resolve()).
+  const Vec3f facing = ng.dot(dir) > 0.f ? Vec3f(-ng) : ng;
+  Vec3f n = facing;
+  if (!mesh.normals.empty()) {
+    const Vec3f s = b0 * mesh.normals[i0] + b1 * mesh.normals[i1] + b2 * mesh.normals[i2];
+    if (s.squaredNorm() > 1e-24f) n = s.dot(facing) < 0.f ? Vec3f(-s) : s;
+  }
+  const float n2 = n.squaredNorm();
+  n = n2 > 0.f ? Vec3f(n / std::sqrt(n2)) : Vec3f(-dir.normalized());
+  const LambertLights& l = options.lights;
+  const float light = l.ambient + l.key_intensity * std::max(0.f, n.dot(lights.key)) +
+                      l.fill_intensity * std::max(0.f, n.dot(lights.fill));
+  return albedo * light;
 }
 
 void Frame::resize(int w, int h) {
@@ -388,9 +433,17 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
   frame.resize(k.width, k.height);
   const int tiles_x = tile_count(k.width), tiles = tiles_x * tile_count(k.height);
   const Impl& impl = *impl_;
-  const auto clear = [&frame, color_only = options.buffers == RenderBuffers::kColor](std::size_t i) {
+  const auto clear = [&frame, color_only = options.buffers != RenderBuffers::kAll](std::size_t i) {
     if (color_only) frame.color[i].setZero();
     else frame.clear_pixel(i);
+  };
+  // kColorMeasurement: mesh hits are shaded at Embree's float hit, spheres as in kColor.
+  const bool measurement = options.buffers == RenderBuffers::kColorMeasurement;
+  const UnitLights lights{options.lights.key_direction.normalized(), options.lights.fill_direction.normalized()};
+  const auto shade_measured = [&](std::size_t i, std::uint32_t geom, std::uint32_t prim, float u, float v, const Vec3f& ng,
+                                  const Vec3f& dir, float t) {
+    if (!(t > 0.f)) frame.color[i].setZero();  // the camera centre on a surface: nothing seen, as in shade_pixel
+    else frame.color[i] = impl.measured_color(geom, prim, u, v, ng, dir, lights, options);
   };
   impl.run([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles), [&](const tbb::blocked_range<int>& range) {
@@ -406,7 +459,11 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
               const Vec3d d = cam.R_world_camera * dc;
               RTCRayHit rh = single_ray(cam.origin, d, near_clip, std::numeric_limits<double>::infinity());
               rtcIntersect1(impl.rtc, &ctx, &rh);
-              if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
+              if (measurement && rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.hit.geomID != impl.sphere_geometry)
+                shade_measured(frame.index(u, v), rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v,
+                               Vec3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z), Vec3f(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z),
+                               rh.ray.tfar);
+              else if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
                 impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
                                  rh.hit.primID, rh.ray.tfar, options);
               else
@@ -426,6 +483,12 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
             const int u = u0 + j % kBlock, v = v0 + j / kBlock;
             if (rh.hit.geomID[j] == RTC_INVALID_GEOMETRY_ID) {
               clear(frame.index(u, v));
+              continue;
+            }
+            if (measurement && rh.hit.geomID[j] != impl.sphere_geometry) {
+              shade_measured(frame.index(u, v), rh.hit.geomID[j], rh.hit.primID[j], rh.hit.u[j], rh.hit.v[j],
+                             Vec3f(rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]),
+                             Vec3f(rh.ray.dir_x[j], rh.ray.dir_y[j], rh.ray.dir_z[j]), rh.ray.tfar[j]);
               continue;
             }
             const Vec3d dc = cam.camera_dir(u, v);

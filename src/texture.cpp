@@ -1,7 +1,9 @@
 #include "synthreg/texture.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
 
 #include "synthreg/color.hpp"
 
@@ -27,17 +29,33 @@ int wrap_index(int i, int n, Wrap mode) {
   }
 }
 
-// Keeps huge coordinates representable as integers without changing the sampled value.
-double reduce_coordinate(double c, Wrap mode) {
-  if (mode == Wrap::kClampToEdge) return std::clamp(c, -1.0, 2.0);
-  const double period = mode == Wrap::kMirroredRepeat ? 2.0 : 1.0;
-  return c - period * std::floor(c / period);
+// std::floor, inline: without SSE4.1 (the x86-64 baseline we build for) std::floor is a libm
+// call, and this sits on the per-pixel path of every textured surface. Same value for every
+// input (NaN and |c| ≥ 2^62 go to std::floor; −0.0 gives +0.0, which no caller can tell apart).
+double floor_of(double c) {
+  if (!(std::abs(c) < 4.6e18)) return std::floor(c);
+  const auto i = static_cast<double>(static_cast<std::int64_t>(c));
+  return i > c ? i - 1.0 : i;
 }
 
+// Keeps huge coordinates representable as integers without changing the sampled value.
+// (c / 2 and 0.5·c are the same double.)
+double reduce_coordinate(double c, Wrap mode) {
+  if (mode == Wrap::kClampToEdge) return std::clamp(c, -1.0, 2.0);
+  if (mode == Wrap::kMirroredRepeat) return c - 2.0 * floor_of(0.5 * c);
+  return c - floor_of(c);
+}
+
+// The sRGB decode table, local to this file so the texel fetch inlines (srgb8_to_linear lives in color.cpp).
+const std::array<float, 256> kDecode = [] {
+  std::array<float, 256> table{};
+  for (int c = 0; c < 256; ++c) table[static_cast<std::size_t>(c)] = srgb8_to_linear(static_cast<std::uint8_t>(c));
+  return table;
+}();
+
 Vec4f texel(const Texture& t, int x, int y) {
-  const std::size_t i = (static_cast<std::size_t>(y) * static_cast<std::size_t>(t.width) + static_cast<std::size_t>(x)) * 4;
-  return {srgb8_to_linear(t.rgba[i]), srgb8_to_linear(t.rgba[i + 1]), srgb8_to_linear(t.rgba[i + 2]),
-          static_cast<float>(t.rgba[i + 3]) / 255.f};
+  const std::uint8_t* p = &t.rgba[(static_cast<std::size_t>(y) * static_cast<std::size_t>(t.width) + static_cast<std::size_t>(x)) * 4];
+  return {kDecode[p[0]], kDecode[p[1]], kDecode[p[2]], static_cast<float>(p[3]) / 255.f};
 }
 
 }  // namespace
@@ -46,11 +64,11 @@ Vec4f sample_texture(const Texture& t, const Eigen::Vector2f& uv) {
   const double x = reduce_coordinate(uv.x(), t.wrap_s) * t.width - 0.5;
   const double y = reduce_coordinate(uv.y(), t.wrap_t) * t.height - 0.5;
   if (t.nearest) {
-    const auto xi = static_cast<int>(std::floor(x + 0.5));
-    const auto yi = static_cast<int>(std::floor(y + 0.5));
+    const auto xi = static_cast<int>(floor_of(x + 0.5));
+    const auto yi = static_cast<int>(floor_of(y + 0.5));
     return texel(t, wrap_index(xi, t.width, t.wrap_s), wrap_index(yi, t.height, t.wrap_t));
   }
-  const double x0 = std::floor(x), y0 = std::floor(y);
+  const double x0 = floor_of(x), y0 = floor_of(y);
   const auto fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
   const auto xi = static_cast<int>(x0), yi = static_cast<int>(y0);
   const int xa = wrap_index(xi, t.width, t.wrap_s), xb = wrap_index(xi + 1, t.width, t.wrap_s);

@@ -2,11 +2,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/generator/rig.hpp"
 #include "synthreg/raycaster.hpp"
 #include "synthreg/rng.hpp"
+#include "synthreg/scene.hpp"
 #include "synthreg/texture.hpp"
 #include "test_support.hpp"
 
@@ -356,12 +360,67 @@ TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
       ASSERT_EQ(frame.color.size(), reference.color.size());
       std::size_t misses = 0, differ = 0;
       for (std::size_t i = 0; i < frame.color.size(); ++i) {
-        differ += frame.color[i] == reference.color[i] ? 0 : 1;
-        misses += reference.geometry[i] == kNoHit ? 1 : 0;
+        differ += frame.color[i] == reference.color[i] ? 0u : 1u;
+        misses += reference.geometry[i] == kNoHit ? 1u : 0u;
       }
       EXPECT_EQ(differ, 0u);
       EXPECT_GT(misses, 0u);
     }
+}
+
+// The colour-measurement render (Embree's float hit, no double-precision re-intersection) sees
+// what the full render sees: the same pixels cleared, and colours equal to float rounding of
+// the barycentrics, on both paths. The bundled room has bilinear textures with repeat wraps,
+// vertex normals and Lambert shading; the small scene adds vertex colours and an analytic
+// sphere (shaded exactly). The exact colour-only render is unaffected (tested above).
+TEST(RayCaster, ColourMeasurementRenderMatchesTheFullRenderToRounding) {
+  Scene small = test::make_sphere_scene(Vec3d(0.2, -0.1, 2.5), 0.6, 60, 120);
+  Scene plane = test::make_plane_scene(4.0, 1.5);
+  plane.meshes[0].instance_id = 2;
+  plane.meshes[0].colors = {{0.f, 0.2f, 0.5f, 1.f}, {1.f, 0.2f, 0.5f, 1.f}, {1.f, 0.9f, 0.5f, 1.f}, {0.f, 0.2f, 0.1f, 1.f}};
+  small.meshes.push_back(plane.meshes[0]);
+  small.spheres.push_back({Vec3f(-0.8f, 0.3f, 2.0f), 0.25f, -1, 3});
+  small.instance_names = {"mesh sphere", "plane", "sphere"};
+  const Scene room = load_scene(std::filesystem::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf");
+  const PinholeIntrinsics k{320, 240, 262.5, 262.5, 159.5, 119.5};
+  const Scene* const scenes[] = {&small, &room};
+  for (const Scene* scene : scenes) {
+    const RayCaster caster(*scene, 2);
+    std::vector<Mat4d> rig(6, Mat4d::Identity());  // the room: two of its ring views
+    if (scene == &room) rig = make_rig(RigSpec{}, caster, k, 0).T_world_camera;
+    const Mat4d pose = scene == &small ? look_at(Vec3d(0.5, -0.3, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0)) : rig[3];
+    const Mat4d other = scene == &small ? look_at(Vec3d(0.0, 0.0, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0)) : rig[5];
+    for (const Shading shading : {Shading::kAlbedo, Shading::kLambert})
+      for (const RayPath path : {RayPath::kPacket16, RayPath::kSingle}) {
+        RenderOptions full;
+        full.shading = shading;
+        full.path = path;
+        RenderOptions measured = full;
+        measured.buffers = RenderBuffers::kColorMeasurement;
+        const Frame reference = caster.render(k, pose, full);
+        Frame frame = caster.render(k, other, full);  // stale contents everywhere
+        caster.render(k, pose, measured, frame);
+        std::size_t hits = 0, close = 0, cleared_wrong = 0;
+        double worst = 0.0;
+        for (std::size_t i = 0; i < frame.color.size(); ++i) {
+          if (reference.geometry[i] == kNoHit) {
+            if (frame.color[i] != Vec3f::Zero()) ++cleared_wrong;
+            continue;
+          }
+          ++hits;
+          const double err = static_cast<double>((frame.color[i] - reference.color[i]).cwiseAbs().maxCoeff());
+          worst = std::max(worst, err);
+          if (err <= 1e-4) ++close;
+        }
+        EXPECT_EQ(cleared_wrong, 0u);
+        EXPECT_GT(hits, frame.color.size() / 4);
+        // Float barycentrics move a bilinear texture lookup by ~1e-4 texel at most (room: worst 8e-4).
+        EXPECT_GE(close, hits - hits / 1000) << "shading " << to_string(shading);
+        EXPECT_LT(worst, 5e-3) << "shading " << to_string(shading);
+        std::printf("[raycaster] colour measurement vs full render (%s, %s): %zu of %zu hit pixels within 1e-4, worst %.2e\n",
+                    scene == &room ? "room" : "small scene", to_string(shading), close, hits, worst);
+      }
+  }
 }
 
 // Packets of occlusion rays give the single-ray answers, including inactive (invalid) lanes

@@ -43,6 +43,12 @@ enum class RayPath : std::uint8_t { kPacket16, kSingle };
 enum class RenderBuffers : std::uint8_t {
   kAll,    ///< every buffer
   kColor,  ///< `color` only, bit-identical to kAll's; the other buffers are sized but unspecified
+  /// `color` only, for a simulated colour camera (a measurement, never ground truth): shaded at
+  /// Embree's float hit (its primitive, barycentrics and geometric normal) without the
+  /// double-precision re-intersection. Same primitive as kAll on the same path, so the colour
+  /// differs from kAll's only by float rounding of the barycentrics (up to a texel step where a
+  /// nearest-filtered texture changes texel). Analytic spheres are shaded as in kColor.
+  kColorMeasurement,
 };
 
 struct RenderOptions {
@@ -52,8 +58,9 @@ struct RenderOptions {
   Shading shading = Shading::kLambert;
   LambertLights lights{};
   RayPath path = RayPath::kPacket16;
-  /// kColor: for a caller that needs a colour image only (an offset colour camera). It skips the
-  /// camera-frame normals and the other per-pixel writes, not the hit resolution.
+  /// kColor: for a caller that needs a colour image only. It skips the camera-frame normals and
+  /// the other per-pixel writes, not the hit resolution. kColorMeasurement (an offset colour
+  /// camera of a sensor model) also skips the hit resolution.
   RenderBuffers buffers = RenderBuffers::kAll;
 };
 
