@@ -333,9 +333,10 @@ TEST(RayCaster, ACameraOnASurfaceSeesPastIt) {
   }
 }
 
-// A colour-only render writes the same colours as the full render, on both paths, and clears
-// the pixels that see nothing even in a frame that held another image.
-TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
+// A meshed sphere, a vertex-coloured plane behind it and an analytic sphere: what the
+// colour-only renders must shade like the full render.
+namespace {
+Scene colour_test_scene() {
   Scene scene = test::make_sphere_scene(Vec3d(0.2, -0.1, 2.5), 0.6, 60, 120);
   Scene plane = test::make_plane_scene(4.0, 1.5);
   plane.meshes[0].instance_id = 2;
@@ -343,6 +344,14 @@ TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
   scene.meshes.push_back(plane.meshes[0]);
   scene.spheres.push_back({Vec3f(-0.8f, 0.3f, 2.0f), 0.25f, -1, 3});
   scene.instance_names = {"mesh sphere", "plane", "sphere"};
+  return scene;
+}
+}  // namespace
+
+// A colour-only render writes the same colours as the full render, on both paths, and clears
+// the pixels that see nothing even in a frame that held another image.
+TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
+  const Scene scene = colour_test_scene();
   const RayCaster caster(scene, 2);
   const PinholeIntrinsics k{333, 251, 300.0, 300.0, 166.0, 125.0};
   const Mat4d pose = look_at(Vec3d(0.5, -0.3, -0.5), Vec3d(0, 0, 2.5), Vec3d(0, -1, 0));
@@ -374,13 +383,7 @@ TEST(RayCaster, ColourOnlyRenderMatchesTheFullRender) {
 // vertex normals and Lambert shading; the small scene adds vertex colours and an analytic
 // sphere (shaded exactly). The exact colour-only render is unaffected (tested above).
 TEST(RayCaster, ColourMeasurementRenderMatchesTheFullRenderToRounding) {
-  Scene small = test::make_sphere_scene(Vec3d(0.2, -0.1, 2.5), 0.6, 60, 120);
-  Scene plane = test::make_plane_scene(4.0, 1.5);
-  plane.meshes[0].instance_id = 2;
-  plane.meshes[0].colors = {{0.f, 0.2f, 0.5f, 1.f}, {1.f, 0.2f, 0.5f, 1.f}, {1.f, 0.9f, 0.5f, 1.f}, {0.f, 0.2f, 0.1f, 1.f}};
-  small.meshes.push_back(plane.meshes[0]);
-  small.spheres.push_back({Vec3f(-0.8f, 0.3f, 2.0f), 0.25f, -1, 3});
-  small.instance_names = {"mesh sphere", "plane", "sphere"};
+  const Scene small = colour_test_scene();
   const Scene room = load_scene(std::filesystem::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf");
   const PinholeIntrinsics k{320, 240, 262.5, 262.5, 159.5, 119.5};
   const Scene* const scenes[] = {&small, &room};

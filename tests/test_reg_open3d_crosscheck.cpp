@@ -52,6 +52,14 @@ Cloud through_ply(const Cloud& c, const fs::path& path) {
   return out;
 }
 
+/// synthgen's 12-view ideal-sensor room at w×h into `out`; the exit status.
+int ideal_room(const fs::path& out, int w, int h) {
+  const char* env = std::getenv("SYNTHREG_SYNTHGEN");
+  const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
+  return run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() + " --views 12 --width " +
+             std::to_string(w) + " --height " + std::to_string(h) + " --sensor ideal -q -o " + out.string());
+}
+
 Cloud room_view(const Dataset& d, std::size_t view) {
   Cloud s = voxel_downsample(exact_view_cloud(d, view), 0.02);
   estimate_normals(s, 20, Vec3d::Zero());
@@ -120,12 +128,8 @@ TEST_F(RegOpen3d, AnalyticScene) {
 
 TEST_F(RegOpen3d, RoomViewPair) {
   if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
-  const char* env = std::getenv("SYNTHREG_SYNTHGEN");
-  const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
   const fs::path ds = dir_->path() / "room";
-  ASSERT_EQ(run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() +
-                " --views 12 --width 320 --height 240 --sensor ideal -q -o " + ds.string()),
-            0);
+  ASSERT_EQ(ideal_room(ds, 320, 240), 0);
   const Dataset d = open_dataset(ds);
   const Cloud source = room_view(d, 0), target = room_view(d, 1);
   const Mat4d T_gt = d.views[1].T_world_camera.inverse() * d.views[0].T_world_camera;
@@ -141,12 +145,8 @@ TEST_F(RegOpen3d, RoomViewPair) {
 // (σ = 1) stays at the truth: the bias is the method's, not our implementation's.
 TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
   if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
-  const char* env = std::getenv("SYNTHREG_SYNTHGEN");
-  const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
   const fs::path ds = dir_->path() / "room_small";
-  ASSERT_EQ(run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() +
-                " --views 12 --width 160 --height 120 --sensor ideal -q -o " + ds.string()),
-            0);
+  ASSERT_EQ(ideal_room(ds, 160, 120), 0);
   const Dataset d = open_dataset(ds);
   const Cloud source = room_view(d, 1), target = room_view(d, 0);
   const Mat4d T_gt = d.views[0].T_world_camera.inverse() * d.views[1].T_world_camera;
