@@ -3,9 +3,13 @@
 # (kinect_v1, tof) of the bundled room, scored by regeval. The problems are generated with a
 # seed no method was tuned on (the tests and the tuning used seed 0 and other scenes' pairs).
 #
-# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT]
+# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT] [VOXEL]
 #   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method,
-#   the image size to 320x240.
+#   the image size to 320x240, VOXEL to 0.02 m: every method gets the same clouds, downsampled
+#   at VOXEL by regrun (`--param M.preprocess.voxel_size`; IKCP's own default is 0.02 m too),
+#   as seed 001 compares methods on one downsampled input. (Without it the ICP family runs on
+#   all 76,800 points of a 320x240 view: the 9-method kinect_v1 study then used more than an
+#   hour of CPU without finishing on the 2-core machine.)
 # Writes OUT_DIR/<sensor>/{ds,results,results/report} and prints each sensor's summary.md.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -14,6 +18,7 @@ OUT=${2:-/tmp/sensor_study}
 METHODS=${3:-icp_p2p,icp_p2l,gicp,color_icp,color6d_icp,color6d_gicp,multiscale_icp,ikcp_k1,ikcp_k10}
 W=${4:-320}
 H=${5:-240}
+VOXEL=${6:-0.02}
 [[ "$BUILD" = /* ]] || BUILD="$ROOT/$BUILD"
 SEED=20261217
 mkdir -p "$OUT"
@@ -28,7 +33,10 @@ for sensor in kinect_v1 tof; do
   n=$(grep -vc '^#\|^id,' "$d/ds/problems.csv" || true)
   echo "== $sensor: $n problems"
   start=$(date +%s.%N)
-  "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" --timeout 60 -o "$d/results"
+  params=()
+  IFS=, read -ra list <<< "$METHODS"
+  for m in "${list[@]}"; do params+=(--param "$m.preprocess.voxel_size=$VOXEL"); done
+  "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" "${params[@]}" --timeout 60 -o "$d/results"
   end=$(date +%s.%N)
   echo "regrun wall time: $(echo "$end - $start" | bc) s"
   "$BUILD/evaluator/regeval" "$d/results" -q

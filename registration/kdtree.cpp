@@ -36,9 +36,13 @@ struct PointsAdaptor {
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor,
                                                  3, std::size_t>;
 
-/// A bound a little above `d` so that no point at exactly distance `d` is pruned by rounding.
+/// A bound a little above `d` so that no point at exactly distance `d` is pruned by rounding:
+/// max(nextafter(d), d·(1 + 1e-9)). For a normal d the scaled value is the larger (1e-9 is far
+/// above one ulp), so libm's nextafter, a call on nanoflann's innermost path, is only needed for
+/// 0, subnormals, infinity and NaN.
 double search_bound(double d) {
-  return std::max(std::nextafter(d, std::numeric_limits<double>::infinity()), d * (1.0 + 1e-9));
+  const double scaled = d * (1.0 + 1e-9);
+  return scaled > d ? scaled : std::nextafter(d, std::numeric_limits<double>::infinity());
 }
 
 /// (distance, index)-ordered bounded result set; `indices` and `dists` hold `capacity` entries.
@@ -59,12 +63,10 @@ class TieKnnResult {
     dists_[i] = dist;
     indices_[i] = index;
     if (count_ < capacity_) ++count_;
+    if (full()) bound_ = search_bound(dists_[capacity_ - 1]);  // nanoflann asks for it at every node and leaf
     return true;
   }
-  [[nodiscard]] double worstDist() const {
-    if (!full()) return std::numeric_limits<double>::max();
-    return search_bound(dists_[capacity_ - 1]);
-  }
+  [[nodiscard]] double worstDist() const { return bound_; }
 
  private:
   static bool less(double d0, std::size_t i0, double d1, std::size_t i1) { return d0 < d1 || (d0 == d1 && i0 < i1); }
@@ -72,6 +74,7 @@ class TieKnnResult {
   std::size_t* indices_;
   double* dists_;
   std::size_t count_ = 0;
+  double bound_ = std::numeric_limits<double>::max();  ///< search_bound of the worst kept, once full
 };
 
 /// Every point with squared distance <= radius (inclusive, unlike nanoflann's strict `<`).
