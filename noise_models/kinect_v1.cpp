@@ -74,13 +74,6 @@ PixelNormals pixel_normals(const KeyedRng& rng, std::uint64_t index) {
   return {ra * std::cos(aa), ra * std::sin(aa), rb * std::cos(ab)};
 }
 
-/// Nguyen et al. 2012 axial σ (kinect_v1_sigma_axial, src/sensor_noise.cpp) with its two
-/// costly parts passed in: g = θ/(π/2 − θ), shared with σ_L, and 1/√z from the inverse depth
-/// the lateral lookup already has.
-double sigma_axial_of(double z, double inv_sqrt_z, double g) {
-  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 * inv_sqrt_z * g * g;
-}
-
 /// Where pixel (u, v)'s shadow ray goes in the ray array: 4x4 pixel blocks in raster order of
 /// blocks, raster order inside a block, so that each 16-ray packet of
 /// `RayCaster::occluded_coherent` is one block (coherent: one origin, neighbouring directions).
@@ -300,7 +293,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
           inv = inv_depth[j];
         }
         // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
-        z += axial_scale_ * sigma_axial_of(z, std::sqrt(inv), g) * normal.axial;
+        z += axial_scale_ * kinect_v1_sigma_axial_parts(z, std::sqrt(inv), g) * normal.axial;
         if (!(z > 0.0)) return;
         // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps), in
         // steps of 1/subpixel px; rounding half away from zero as std::round (steps > 0).

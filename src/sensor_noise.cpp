@@ -14,10 +14,13 @@ double number_or(const nlohmann::json& params, const char* key, double fallback)
 }
 }  // namespace
 
-double kinect_v1_sigma_axial(double z, double theta) {
+double kinect_v1_sigma_axial_parts(double z, double inv_sqrt_z, double g) {
   // Nguyen, Izadi, Lovell 2012, axial model (the form valid over the full angle range).
-  const double g = theta / (kHalfPi - theta);
-  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 / std::sqrt(z) * g * g;
+  return 0.0012 + 0.0019 * (z - 0.4) * (z - 0.4) + 0.0001 * inv_sqrt_z * g * g;
+}
+
+double kinect_v1_sigma_axial(double z, double theta) {
+  return kinect_v1_sigma_axial_parts(z, 1.0 / std::sqrt(z), theta / (kHalfPi - theta));
 }
 
 double kinect_v1_sigma_lateral_px(double theta) {

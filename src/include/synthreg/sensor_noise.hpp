@@ -12,6 +12,9 @@ namespace synthreg {
 /// Kinect v1 axial (z-depth) standard deviation, Nguyen, Izadi, Lovell 2012:
 /// 0.0012 + 0.0019 (z − 0.4)² + 0.0001/√z · θ²/(π/2 − θ)² m.
 [[nodiscard]] double kinect_v1_sigma_axial(double z, double theta);
+/// The same with its costly parts given: 1/√z and g = θ/(π/2 − θ) (the generator's per-pixel path
+/// has both already).
+[[nodiscard]] double kinect_v1_sigma_axial_parts(double z, double inv_sqrt_z, double g);
 /// Kinect v1 lateral standard deviation in pixels, Nguyen 2012: 0.8 + 0.035 θ/(π/2 − θ).
 [[nodiscard]] double kinect_v1_sigma_lateral_px(double theta);
 /// ToF (Kinect v2 class) axial standard deviation for the reference surface, Fankhauser et al.
