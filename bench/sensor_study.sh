@@ -3,13 +3,19 @@
 # (kinect_v1, tof) of the bundled room, scored by regeval. The problems are generated with a
 # seed no method was tuned on (the tests and the tuning used seed 0 and other scenes' pairs).
 #
-# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT] [VOXEL]
+# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT] [VOXEL] [ITERS] [PROBLEMS]
 #   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method,
 #   the image size to 320x240, VOXEL to 0.02 m: every method gets the same clouds, downsampled
 #   at VOXEL by regrun (`--param M.preprocess.voxel_size`; IKCP's own default is 0.02 m too),
 #   as seed 001 compares methods on one downsampled input. (Without it the ICP family runs on
 #   all 76,800 points of a 320x240 view: the 9-method kinect_v1 study then used more than an
 #   hour of CPU without finishing on the 2-core machine.)
+#   ITERS (default: the methods' own) caps max_iterations per distance stage of the ICP family
+#   (icp_p2p, icp_p2l, gicp, color_icp, color6d_icp, color6d_gicp); 30 is Open3D's default. Under
+#   sensor noise the correspondences keep switching, the increments never fall below the 1e-6
+#   tolerances and every stage runs its whole budget (icp_p2p's 5 stages x 100 = 500 iterations).
+#   IKCP (its EM converges) and multiscale_icp (its levels are 50/30/14) keep their own.
+#   PROBLEMS (default: all) is regrun's --problems selection, e.g. 0-199.
 # Writes OUT_DIR/<sensor>/{ds,results,results/report} and prints each sensor's summary.md.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -19,6 +25,8 @@ METHODS=${3:-icp_p2p,icp_p2l,gicp,color_icp,color6d_icp,color6d_gicp,multiscale_
 W=${4:-320}
 H=${5:-240}
 VOXEL=${6:-0.02}
+ITERS=${7:-}
+PROBLEMS=${8:-}
 [[ "$BUILD" = /* ]] || BUILD="$ROOT/$BUILD"
 SEED=20261217
 mkdir -p "$OUT"
@@ -35,7 +43,13 @@ for sensor in kinect_v1 tof; do
   start=$(date +%s.%N)
   params=()
   IFS=, read -ra list <<< "$METHODS"
-  for m in "${list[@]}"; do params+=(--param "$m.preprocess.voxel_size=$VOXEL"); done
+  for m in "${list[@]}"; do
+    params+=(--param "$m.preprocess.voxel_size=$VOXEL")
+    case "$m" in
+      icp_p2p|icp_p2l|gicp|color_icp|color6d_icp|color6d_gicp) [[ -z "$ITERS" ]] || params+=(--param "$m.max_iterations=$ITERS") ;;
+    esac
+  done
+  [[ -z "$PROBLEMS" ]] || params+=(--problems "$PROBLEMS")
   "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" "${params[@]}" --timeout 60 -o "$d/results"
   end=$(date +%s.%N)
   echo "regrun wall time: $(echo "$end - $start" | bc) s"

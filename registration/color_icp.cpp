@@ -64,7 +64,7 @@ std::vector<Vec3d> color_gradients(const Cloud& cloud, const KdTree& tree, doubl
 struct ColoredFactor {
   const Cloud& source;
   const Cloud& target;
-  const KdTree& tree;
+  const WarmMatcher& matcher;
   const std::vector<Vec3d>& gradients;
   RegistrationOptions options;
   Vec3d anchor;
@@ -76,7 +76,7 @@ struct ColoredFactor {
     const Vec3d p = T.topLeftCorner<3, 3>() * source.points[i] + T.topRightCorner<3, 1>();
     std::size_t j = 0;
     double d2 = 0.0;
-    if (!tree.nearest(p, j, d2) || d2 > max_d2) return false;
+    if (!matcher.match(i, p, max_d2, j, d2)) return false;
     const Vec3d& q = target.points[j];
     const Vec3d& n = target.normals[j];
     const Vec3d& d = gradients[j];
@@ -145,6 +145,7 @@ class ColorIcp final : public Registration {
     if (!source.has_colors() || !target.has_colors()) return failed_result(T_guess, "color_icp needs colours on both clouds");
     try {
       const KdTree tree(target.points);
+      const WarmMatcher matcher(tree, target.points, source.size());
       SolverSettings settings = settings_;
       settings.anchor = centroid(target.points);
       std::vector<Vec3d> gradients;
@@ -164,7 +165,7 @@ class ColorIcp final : public Registration {
         if (gradients.empty()) gradients.assign(target.size(), Vec3d::Zero());
         const ColoredFactor factor{source,
                                    target,
-                                   tree,
+                                   matcher,
                                    gradients,
                                    o,
                                    stage.anchor,

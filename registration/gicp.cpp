@@ -15,7 +15,7 @@ namespace {
 struct GicpFactor {
   const Cloud& source;
   const Cloud& target;
-  const KdTree& tree;
+  const WarmMatcher& matcher;
   RegistrationOptions options;
   Vec3d anchor;
   double max_d2;
@@ -25,7 +25,7 @@ struct GicpFactor {
     const Vec3d p = R * source.points[i] + T.topRightCorner<3, 1>();
     std::size_t j = 0;
     double d2 = 0.0;
-    if (!tree.nearest(p, j, d2) || d2 > max_d2) return false;
+    if (!matcher.match(i, p, max_d2, j, d2)) return false;
     const double w = robust_weight(options.kernel, options.kernel_scale, std::sqrt(d2));
     add_gicp_term(p, target.points[j], R * source.covariances[i] * R.transpose(), target.covariances[j], anchor, w, d2,
                   sum);
@@ -57,11 +57,12 @@ class Gicp final : public Registration {
     if (!source.has_covariances() || !target.has_covariances())
       return failed_result(T_guess, "gicp needs covariances on both clouds");
     const KdTree tree(target.points);
+    const WarmMatcher matcher(tree, target.points, source.size());
     SolverSettings settings = settings_;
     settings.anchor = centroid(target.points);
     return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
       const RegistrationOptions& o = stage.options;
-      const GicpFactor factor{source, target, tree, o, stage.anchor,
+      const GicpFactor factor{source, target, matcher, o, stage.anchor,
                               o.max_correspondence_distance * o.max_correspondence_distance};
       return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
     });

@@ -13,7 +13,7 @@ namespace {
 struct PointToPlaneFactor {
   const Cloud& source;
   const Cloud& target;
-  const KdTree& tree;
+  const WarmMatcher& matcher;
   RegistrationOptions options;
   Vec3d anchor;
   double max_d2;
@@ -22,7 +22,7 @@ struct PointToPlaneFactor {
     const Vec3d p = T.topLeftCorner<3, 3>() * source.points[i] + T.topRightCorner<3, 1>();
     std::size_t j = 0;
     double d2 = 0.0;
-    if (!tree.nearest(p, j, d2) || d2 > max_d2) return false;
+    if (!matcher.match(i, p, max_d2, j, d2)) return false;
     const Vec3d& n = target.normals[j];
     const double r = n.dot(p - target.points[j]);
     const double w = robust_weight(options.kernel, options.kernel_scale, r);
@@ -61,11 +61,12 @@ class IcpPointToPlane final : public Registration {
     if (auto why = check_cloud(target, "target", 6); !why.empty()) return failed_result(T_guess, why);
     if (!target.has_normals()) return failed_result(T_guess, "icp_p2l needs target normals");
     const KdTree tree(target.points);
+    const WarmMatcher matcher(tree, target.points, source.size());
     SolverSettings settings = settings_;
     settings.anchor = centroid(target.points);
     return run_schedule(settings, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
       const RegistrationOptions& o = stage.options;
-      const PointToPlaneFactor factor{source, target, tree, o, stage.anchor,
+      const PointToPlaneFactor factor{source, target, matcher, o, stage.anchor,
                                       o.max_correspondence_distance * o.max_correspondence_distance};
       return optimize(source.size(), T0, stage, linearizer(factor, source.size(), o.threads));
     });

@@ -28,6 +28,7 @@ class IcpPointToPoint final : public Registration {
     if (auto why = check_cloud(source, "source", 3); !why.empty()) return failed_result(T_guess, why);
     if (auto why = check_cloud(target, "target", 3); !why.empty()) return failed_result(T_guess, why);
     const KdTree tree(target.points);
+    const WarmMatcher matcher(tree, target.points, source.size());
     const Vec3d anchor = centroid(target.points);
     return run_schedule(settings_, schedule_, T_guess, [&](const SolverSettings& stage, const Mat4d& T0, std::size_t, bool) {
       const RegistrationOptions& o = stage.options;
@@ -39,7 +40,7 @@ class IcpPointToPoint final : public Registration {
           const Vec3d p = R * source.points[i] + t;
           std::size_t j = 0;
           double d2 = 0.0;
-          if (!tree.nearest(p, j, d2) || d2 > max_d2) return;
+          if (!matcher.match(i, p, max_d2, j, d2)) return;
           const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));
           sum.add(p - anchor, target.points[j] - anchor, w, d2);
         });

@@ -1,8 +1,10 @@
 // KdTree against brute force: nearest, k nearest and radius queries on random points with
-// planted duplicates, including the tie rule (equal distances go to the lower index).
+// planted duplicates, including the tie rule (equal distances go to the lower index); the
+// bounded queries; and WarmMatcher against KdTree::nearest along ICP-like paths.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <numeric>
 #include <random>
 #include <vector>
@@ -129,6 +131,94 @@ TEST(RegKdTree, MovedTreeStillAnswers) {
   double d = 0;
   ASSERT_TRUE(b.nearest(points[42], i, d));
   EXPECT_EQ(d, 0.0);
+}
+
+TEST(RegKdTree, BoundedQueriesAreTheUnboundedOnesCutAtTheBound) {
+  const auto points = random_points(2000, 5);
+  const KdTree tree(points);
+  for (const Vec3d& q : queries(points, 3)) {
+    const auto truth = brute(points, q);
+    // Bounds below, at and above the nearest and second-nearest distances.
+    for (double bound : {0.5 * truth[0].first, truth[0].first, truth[1].first, 0.01, 0.1, 1.0}) {
+      std::size_t index = 0;
+      double d = -1.0;
+      const bool found = tree.nearest_within(q, bound, index, d);
+      ASSERT_EQ(found, truth[0].first <= bound) << "bound " << bound;
+      if (found) {
+        EXPECT_EQ(index, truth[0].second);
+        EXPECT_EQ(d, truth[0].first);
+      }
+      std::size_t idx[3];
+      double d2[3];
+      const std::size_t n = tree.knn_within(q, 3, bound, idx, d2);
+      std::size_t expected = 0;
+      while (expected < 3 && truth[expected].first <= bound) ++expected;
+      ASSERT_EQ(n, expected) << "bound " << bound;
+      for (std::size_t k = 0; k < n; ++k) {
+        EXPECT_EQ(idx[k], truth[k].second);
+        EXPECT_EQ(d2[k], truth[k].first);
+      }
+    }
+  }
+}
+
+/// A rotation by `angle` about (1, 2, 3) and a translation, as an ICP iterate approaching the identity.
+Mat4d small_motion(double angle, double shift) {
+  Mat4d T = Mat4d::Identity();
+  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(angle, Vec3d(1, 2, 3).normalized()).toRotationMatrix();
+  T.topRightCorner<3, 1>() = Vec3d(shift, -0.5 * shift, 0.25 * shift);
+  return T;
+}
+
+TEST(RegKdTree, WarmMatcherEqualsNearestAlongIcpLikePaths) {
+  const auto target = random_points(3000, 9);
+  const KdTree tree(target);
+  // Tied sources: target points (exact ties with the planted duplicates and lattice copies) and
+  // the four-way tie point. Free sources: random points inside and far outside the target's box
+  // (no neighbour within the distance).
+  std::vector<Vec3d> tied, free;
+  for (std::size_t i = 0; i < target.size(); i += 5) tied.push_back(target[i]);
+  tied.emplace_back(0.125, 0.125, 0.0);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> u(-1.2, 1.2);
+  for (int i = 0; i < 1000; ++i) free.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 50; ++i) free.emplace_back(5.0 + 0.1 * i, -4.0, 3.0);
+  const WarmMatcher tied_matcher(tree, target, tied.size());
+  const WarmMatcher free_matcher(tree, target, free.size());
+  std::size_t late_calls = 0, late_searches = 0;
+  // Coarse-to-fine distances as the schedule runs them; the motion shrinks geometrically within
+  // each stage (converging ICP), jumps back up at each stage's start, and ends at exactly zero.
+  for (double max_d : {0.5, 0.25, 0.1, 0.05}) {
+    for (int it = 0; it <= 20; ++it) {
+      const double scale = it == 20 ? 0.0 : std::pow(0.5, it);
+      const Mat4d T = small_motion(0.02 * scale, 0.01 * scale);
+      const std::size_t searched_before = free_matcher.searches();
+      for (const auto& [sources, matcher] : {std::pair{&tied, &tied_matcher}, std::pair{&free, &free_matcher}}) {
+        for (std::size_t i = 0; i < sources->size(); ++i) {
+          const Vec3d p = T.topLeftCorner<3, 3>() * (*sources)[i] + T.topRightCorner<3, 1>();
+          std::size_t j = 0, jt = 0;
+          double d2 = -1.0, dt = -1.0;
+          const bool got = matcher->match(i, p, max_d * max_d, j, d2);
+          ASSERT_TRUE(tree.nearest(p, jt, dt));
+          ASSERT_EQ(got, dt <= max_d * max_d) << "point " << i << " stage " << max_d << " iteration " << it;
+          if (got) {
+            ASSERT_EQ(j, jt) << "point " << i;
+            ASSERT_EQ(d2, dt) << "point " << i;  // bit for bit: the sums feed the solver
+          }
+        }
+      }
+      if (it >= 10) {
+        late_calls += free.size();
+        late_searches += free_matcher.searches() - searched_before;
+      }
+    }
+  }
+  // The memo path really runs: once the motion is below a millimetre most matches are reused
+  // (measured: about 10 % of these random points, between target points, still search) ...
+  EXPECT_LT(late_searches, late_calls / 5) << late_searches << " searches in " << late_calls << " late calls";
+  // ... while the first calls, the stage starts and the larger moves do search.
+  EXPECT_GT(free_matcher.searches(), 4 * free.size());
+  EXPECT_GT(tied_matcher.searches(), 4 * tied.size());
 }
 
 }  // namespace
