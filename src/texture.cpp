@@ -46,10 +46,13 @@ double reduce_coordinate(double c, Wrap mode) {
   return c - floor_of(c);
 }
 
-// The sRGB decode table, local to this file so the texel fetch inlines (srgb8_to_linear lives in color.cpp).
+// The sRGB decode table, local to this file so the texel fetch inlines. Built from the
+// stateless srgb_to_linear (the values of color.cpp's srgb8_to_linear table), never from that
+// table: the two files' start-up order is the linker's, and reading color.cpp's table before it
+// is built gave every texture black in some binaries.
 const std::array<float, 256> kDecode = [] {
   std::array<float, 256> table{};
-  for (int c = 0; c < 256; ++c) table[static_cast<std::size_t>(c)] = srgb8_to_linear(static_cast<std::uint8_t>(c));
+  for (int c = 0; c < 256; ++c) table[static_cast<std::size_t>(c)] = srgb_to_linear(static_cast<float>(c) / 255.f);
   return table;
 }();
 
