@@ -51,6 +51,7 @@ add_subdirectory(noise_models)
 add_subdirectory(generator)
 add_subdirectory(registration)
 add_subdirectory(evaluator)
+add_subdirectory(fixture)
 add_subdirectory(scenes)
 
 if(SYNTHREG_BUILD_TESTS)

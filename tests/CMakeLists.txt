@@ -5,7 +5,7 @@ foreach(source ${SYNTHREG_TEST_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source} ${CMAKE_CURRENT_SOURCE_DIR}/support/test_support.cpp)
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
-  target_link_libraries(${name} PRIVATE synthreg_generator synthreg_registration synthreg_evaluator synthreg_core
+  target_link_libraries(${name} PRIVATE synthreg_fixture synthreg_generator synthreg_registration synthreg_evaluator synthreg_core
                                         GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
     SYNTHREG_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
