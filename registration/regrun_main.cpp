@@ -185,7 +185,7 @@ int main(int argc, char** argv) {
   std::string methods = "icp_p2p,icp_p2l,gicp,color_icp,color6d_icp,ikcp_k1,ikcp_k10";
   bool list_methods = false;
   app.add_option("dataset", opt.dataset, "Dataset folder written by synthgen");
-  app.add_option("-m,--methods", methods, "Comma-separated methods (see --list-methods)")->capture_default_str();
+  app.add_option("-m,--methods", methods, "Comma-separated methods (see --list-methods); GLOBAL+LOCAL runs a global method then a local one from its estimate, e.g. ransac+icp_p2l")->capture_default_str();
   app.add_option("-o,--output", opt.output, "Results folder; each method writes <output>/<method>/")->capture_default_str();
   app.add_option("--problems", opt.problems, "Problem ids to run, e.g. 0,3-7 (default: all of problems.csv)");
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
@@ -327,7 +327,9 @@ int main(int argc, char** argv) {
           return;
         }
         try {
-          out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, name.rfind("ikcp", 0) == 0, preprocess[mi]));
+          // A GLOBAL+LOCAL composite prepares the clouds its local stage wants (the global stage downsamples its own copy).
+          const std::string stage = name.substr(name.find('+') == std::string::npos ? 0 : name.find('+') + 1);
+          out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, stage.rfind("ikcp", 0) == 0, preprocess[mi]));
           if (out.cloud->empty()) out.error = "view " + std::to_string(view_list[a]) + ": no points left after preparation";
         } catch (const std::exception& e) {
           out.error = "view " + std::to_string(view_list[a]) + ": " + e.what();

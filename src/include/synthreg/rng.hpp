@@ -16,6 +16,8 @@ enum class RngStream : std::uint32_t {
   kRig = 5,
   kProblems = 6,
   kLidar = 7,  ///< scan models: range noise, dropout (noise_models/lidar.cpp)
+  kRansac = 0x52414e53,  ///< "RANS": RANSAC's samples (registration/ransac.cpp)
+  kFgr = 0x46475252,     ///< "FGRR": FGR's tuple test (registration/fgr.cpp)
 };
 
 [[nodiscard]] std::array<std::uint32_t, 4> philox4x32(std::array<std::uint32_t, 4> counter,
