@@ -6,10 +6,13 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 
+#include "method_common.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/pose_io.hpp"
 #include "synthreg/registration/kdtree.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/solver.hpp"
@@ -236,6 +239,29 @@ Cloud prepare_feature_cloud(const Cloud& cloud, const FeatureCloudOptions& optio
   Cloud down = voxel_downsample(cloud, options.voxel_size);
   estimate_normals_radius(down, options.normal_radius, options.normal_max_nn, Vec3d::Zero(), threads);
   return down;
+}
+
+std::string prepare_feature_pair(const Cloud& source_in, const Cloud& target_in, const FeatureCloudOptions& cloud_options,
+                                 const FpfhOptions& feature_options, int threads, FeaturePair& out) {
+  if (auto why = check_cloud(source_in, "source", 3); !why.empty()) return why;
+  if (auto why = check_cloud(target_in, "target", 3); !why.empty()) return why;
+  if (!(cloud_options.voxel_size > 0.0) && (!source_in.has_normals() || !target_in.has_normals()))
+    return "FPFH needs normals (voxel_size = 0 uses the input clouds as given)";
+  out.source = prepare_feature_cloud(source_in, cloud_options, threads);
+  out.target = prepare_feature_cloud(target_in, cloud_options, threads);
+  if (auto why = check_cloud(out.source, "downsampled source", 3); !why.empty()) return why;
+  if (auto why = check_cloud(out.target, "downsampled target", 3); !why.empty()) return why;
+  out.source_features = compute_fpfh(out.source, feature_options);
+  out.target_features = compute_fpfh(out.target, feature_options);
+  for (const auto& [which, f] : {std::pair{"source", &out.source_features}, std::pair{"target", &out.target_features}}) {
+    std::size_t described = 0;
+    for (const Fpfh& h : *f) described += std::any_of(h.begin(), h.end(), [](double v) { return v != 0.0; });
+    if (described < 3)
+      return "degenerate features: " + std::to_string(described) + " of the " + std::to_string(f->size()) +
+             " downsampled " + which + " points have neighbours within feature_radius " +
+             exact_number(feature_options.radius) + " m (at least 3 are needed)";
+  }
+  return "";
 }
 
 namespace {

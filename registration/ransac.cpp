@@ -291,26 +291,13 @@ class Ransac final : public Registration {
 
   [[nodiscard]] RegistrationResult align(const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess) const override {
     try {
-      if (auto why = check_cloud(source_in, "source", 3); !why.empty()) return failed_result(T_guess, "ransac: " + why);
-      if (auto why = check_cloud(target_in, "target", 3); !why.empty()) return failed_result(T_guess, "ransac: " + why);
-      if (!(cloud_.voxel_size > 0.0) && (!source_in.has_normals() || !target_in.has_normals()))
-        return failed_result(T_guess, "ransac: FPFH needs normals (voxel_size = 0 uses the input clouds as given)");
-      const Cloud source = prepare_feature_cloud(source_in, cloud_, options_.threads);
-      const Cloud target = prepare_feature_cloud(target_in, cloud_, options_.threads);
-      if (auto why = check_cloud(source, "downsampled source", 3); !why.empty()) return failed_result(T_guess, "ransac: " + why);
-      if (auto why = check_cloud(target, "downsampled target", 3); !why.empty()) return failed_result(T_guess, "ransac: " + why);
-      const std::vector<Fpfh> fs = compute_fpfh(source, features_), ft = compute_fpfh(target, features_);
-      const auto described = [](const std::vector<Fpfh>& f) {
-        std::size_t n = 0;
-        for (const Fpfh& h : f) n += std::any_of(h.begin(), h.end(), [](double v) { return v != 0.0; });
-        return n;
-      };
-      for (const auto& [which, f] : {std::pair{"source", &fs}, std::pair{"target", &ft}})
-        if (const std::size_t n = described(*f); n < 3)
-          return failed_result(T_guess, "ransac: degenerate features: " + std::to_string(n) + " of the " +
-                                            std::to_string(f->size()) + " downsampled " + which +
-                                            " points have neighbours within feature_radius " +
-                                            exact_number(features_.radius) + " m (at least 3 are needed)");
+      FeaturePair pair;
+      if (auto why = prepare_feature_pair(source_in, target_in, cloud_, features_, options_.threads, pair); !why.empty())
+        return failed_result(T_guess, "ransac: " + why);
+      const Cloud& source = pair.source;
+      const Cloud& target = pair.target;
+      const std::vector<Fpfh>& fs = pair.source_features;
+      const std::vector<Fpfh>& ft = pair.target_features;
       RegistrationResult r = ransac_on_features(source, target, fs, ft, options_);
       if (r.status != "ok") r.T_target_source = T_guess;
       return r;

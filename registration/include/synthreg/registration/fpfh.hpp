@@ -67,6 +67,19 @@ struct FeatureCloudOptions {
 /// The downsampled copy with fresh normals facing the origin (clouds are in camera coordinates).
 [[nodiscard]] Cloud prepare_feature_cloud(const Cloud& cloud, const FeatureCloudOptions& options, int threads = 0);
 
+/// A pair's clouds as a feature method uses them, with their descriptors.
+struct FeaturePair {
+  Cloud source, target;
+  std::vector<Fpfh> source_features, target_features;
+};
+/// prepare_feature_cloud and compute_fpfh for both clouds, with the checks every feature method
+/// makes: enough points before and after downsampling, normals when the input is used as given,
+/// at least 3 points per cloud with neighbours within the feature radius. Returns why the pair
+/// cannot be matched ("" when it can; `out` is then filled).
+[[nodiscard]] std::string prepare_feature_pair(const Cloud& source, const Cloud& target,
+                                               const FeatureCloudOptions& cloud_options,
+                                               const FpfhOptions& feature_options, int threads, FeaturePair& out);
+
 /// Feature correspondences (source index, target index): each source point's nearest target
 /// descriptor (L2, exact; ties to the lower index), and with `mutual` only the pairs that are
 /// also each other's nearest the other way (Open3D's mutual filter). Deterministic at any
