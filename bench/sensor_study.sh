@@ -15,7 +15,8 @@
 #   sensor noise the correspondences keep switching, the increments never fall below the 1e-6
 #   tolerances and every stage runs its whole budget (icp_p2p's 5 stages x 100 = 500 iterations).
 #   IKCP (its EM converges) and multiscale_icp (its levels are 50/30/14) keep their own.
-#   PROBLEMS (default: all) is regrun's --problems selection, e.g. 0-199.
+#   PROBLEMS (default: all) keeps the first PROBLEMS problems of problems.csv (e.g. 200), so regrun
+#   runs and regeval scores exactly those (regeval counts a problem without a result as failed).
 # Writes OUT_DIR/<sensor>/{ds,results,results/report} and prints each sensor's summary.md.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -38,6 +39,10 @@ for sensor in kinect_v1 tof; do
   # 10 deg / 0.2 m (the local-method regime of issue 5) about the source centroid, 4 per pair.
   "$BUILD/generator/synthgen" "$BUILD/scenes/room.gltf" --views 16 --width "$W" --height "$H" --sensor "$sensor" \
     --protocol fontana --rot-range 0,10 --trans-range 0,0.2 --perturbations 4 --min-overlap 0.4 --seed "$SEED" -q -o "$d/ds"
+  if [[ -n "$PROBLEMS" ]]; then
+    awk -v keep="$PROBLEMS" '/^#|^id,/ {print; next} kept < keep {print; kept++}' "$d/ds/problems.csv" > "$d/ds/problems.csv.tmp"
+    mv "$d/ds/problems.csv.tmp" "$d/ds/problems.csv"
+  fi
   n=$(grep -vc '^#\|^id,' "$d/ds/problems.csv" || true)
   echo "== $sensor: $n problems"
   start=$(date +%s.%N)
@@ -49,7 +54,6 @@ for sensor in kinect_v1 tof; do
       icp_p2p|icp_p2l|gicp|color_icp|color6d_icp|color6d_gicp) [[ -z "$ITERS" ]] || params+=(--param "$m.max_iterations=$ITERS") ;;
     esac
   done
-  [[ -z "$PROBLEMS" ]] || params+=(--problems "$PROBLEMS")
   "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" "${params[@]}" --timeout 60 -o "$d/results"
   end=$(date +%s.%N)
   echo "regrun wall time: $(echo "$end - $start" | bc) s"
