@@ -116,16 +116,8 @@ class Fgr final : public Registration {
     reader.read("seed", seed);
     reader.read("threads", threads);
     reader.finish();
-    const auto integer = [](const char* key, double v, double lo, double hi) {
-      if (!(v >= lo && v <= hi) || v != std::floor(v))
-        throw Error("method 'fgr': " + std::string(key) + " must be an integer in [" + exact_number(lo) + ", " +
-                    exact_number(hi) + "], got " + exact_number(v));
-      return v;
-    };
-    const auto flag = [](const char* key, double v) {
-      if (v != 0.0 && v != 1.0) throw Error("method 'fgr': " + std::string(key) + " must be 0 or 1, got " + exact_number(v));
-      return v == 1.0;
-    };
+    const auto integer = [](const char* key, double v, double lo, double hi) { return integer_param("fgr", key, v, lo, hi); };
+    const auto flag = [](const char* key, double v) { return flag_param("fgr", key, v); };
     cloud_.normal_max_nn = static_cast<int>(integer("normal_max_nn", normal_max_nn, 3, 1e6));
     features_.max_nn = static_cast<int>(integer("feature_max_nn", feature_max_nn, 2, 1e6));
     o_.iterations = static_cast<int>(integer("iterations", iterations, 1, 1e6));

@@ -5,6 +5,7 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/params.hpp"
+#include "synthreg/pose_io.hpp"
 
 namespace synthreg::reg {
 
@@ -17,6 +18,19 @@ void check_integer(const std::string& method, const std::string& key, double val
 }
 
 }  // namespace
+
+double integer_param(const std::string& method, const std::string& key, double value, double lo, double hi) {
+  if (!(value >= lo && value <= hi) || value != std::floor(value))
+    throw Error("method '" + method + "': " + key + " must be an integer in [" + exact_number(lo) + ", " +
+                exact_number(hi) + "], got " + exact_number(value));
+  return value;
+}
+
+bool flag_param(const std::string& method, const std::string& key, double value) {
+  if (value != 0.0 && value != 1.0)
+    throw Error("method '" + method + "': " + key + " must be 0 or 1, got " + exact_number(value));
+  return value == 1.0;
+}
 
 SolverSettings read_settings(const std::string& method, const MethodParams& params, SolverSettings preset,
                              const std::vector<NumericParam>& extra) {

@@ -15,6 +15,12 @@
 
 namespace synthreg::reg {
 
+/// `value` of integer parameter `key` of `method`, checked to be an integer in [lo, hi]; throws
+/// synthreg::Error naming both otherwise.
+[[nodiscard]] double integer_param(const std::string& method, const std::string& key, double value, double lo, double hi);
+/// A 0/1 parameter as a bool; throws synthreg::Error naming it otherwise.
+[[nodiscard]] bool flag_param(const std::string& method, const std::string& key, double value);
+
 /// A method-specific numeric parameter: its key, where it lives, and whether it must be an integer.
 struct NumericParam {
   std::string key;
