@@ -75,8 +75,8 @@ std::unique_ptr<Registration> make_composite(const std::string& name, const Meth
   }
   std::unique_ptr<Registration> global_method = make_registration(global, global_params);
   // The local stage starts within the global stage's inlier distance of the answer: its
-  // coarse-to-fine schedule (docs/registration.md) starts there too, unless set. Its default
-  // coarse start (0.5 m) would let a partially overlapping pair slide away from a good global pose.
+  // coarse-to-fine schedule (docs/registration.md) starts there too, unless set: a coarser start
+  // (0.5 m, the default once) let a partially overlapping pair slide away from a good global pose.
   std::unique_ptr<Registration> local_method;
   const nlohmann::json gp = global_method->parameters();
   // The global method's inlier bound: fgr's fitness_distance (its max_correspondence_distance is

@@ -41,7 +41,7 @@ SolverSettings read_settings(const std::string& method, const MethodParams& para
 /// method's own iteration (up to max_iterations, stopping on the increment tolerances) from the
 /// previous stage's pose. coarse <= fine means one stage at `fine` (Open3D's single-distance ICP).
 struct DistanceSchedule {
-  double coarse = 0.5;  ///< m; reaches the farthest point of a 10° / 0.2 m misplacement of a room-sized view
+  double coarse = 0.15;  ///< m; seed 003's correspondence distance (docs/registration.md: why not 0.5)
   double factor = 0.5;  ///< d_{k+1} / d_k
 };
 

@@ -2,7 +2,7 @@
 // local method converges from 10° / 0.2 m misplacements (about the target's centroid) to
 // RRE < 0.05° and RTE < 1 mm, forward, inverse (source and target swapped) and shifted (both
 // clouds 120 m from the origin). The methods run with their default correspondence-distance
-// schedule (coarse_correspondence_distance 0.5 m halving down to max_correspondence_distance,
+// schedule (coarse_correspondence_distance 0.15 m halving down to max_correspondence_distance,
 // docs/registration.md "Correspondence-distance schedule"); the only per-scene setting is the
 // final distance, set to the clouds' sample spacing as docs/registration.md recommends for
 // low-noise data (point-to-point's bias at partial overlap grows with it).
