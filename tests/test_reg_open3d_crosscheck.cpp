@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -110,6 +111,41 @@ class RegOpen3d : public ::testing::Test {
     EXPECT_LT(dt, 1e-4) << tag << " " << method;
     std::printf("[ measured ] %s %s: ours vs Open3D %.2e deg, %.2e mm; fitness %.4f vs %.4f\n", tag.c_str(),
                 method.c_str(), dr, 1e3 * dt, ours.fitness, j["fitness"].get<double>());
+    if (peer_built()) check_peer(tag, source, target, T_guess, method, dist, T_o3d, j["fitness"].get<double>());
+  }
+
+  static bool peer_built() {
+    const std::vector<std::string> names = registration_names();
+    return std::find(names.begin(), names.end(), "open3d_icp_p2l") != names.end();
+  }
+
+  /// regrun's open3d_<method> (the C++ library behind our interface) on the same clouds and
+  /// parameters as the Python run: the same library, so the same pose up to the OpenMP
+  /// reductions' rounding — a check of what the wrapper hands Open3D (clouds, covariances,
+  /// colours, distance, criteria) and of its per-iteration log.
+  static void check_peer(const std::string& tag, const Cloud& source, const Cloud& target, const Mat4d& T_guess,
+                         const std::string& method, const char* dist, const Mat4d& T_o3d, double fitness_o3d) {
+    const RegistrationResult peer =
+        make_registration("open3d_" + method, {{"max_correspondence_distance", dist}, {"max_iterations", "200"},
+                                               {"coarse_correspondence_distance", "0"}, {"relative_fitness", "1e-12"},
+                                               {"relative_rmse", "1e-12"}})
+            ->align(source, target, T_guess);
+    ASSERT_EQ(peer.status, "ok") << peer.reason;
+    const auto [pr, pt] = pose_error(peer.T_target_source, T_o3d);
+    // GICP: the backend hands Open3D our covariances I − (1 − ε)·n·nᵀ, the Python run lets Open3D
+    // build R·diag(ε, 1, 1)·Rᵀ from the same normals — equal but for rounding, which moves the
+    // iterate at which the 1e-12 relative criteria stop (room: 6e-5° / 0.017 mm). Bit-level
+    // agreement is asserted for the others.
+    const bool gicp = method == "gicp";
+    EXPECT_LT(pr, gicp ? 1e-3 : 1e-6) << tag << " open3d_" << method;
+    EXPECT_LT(pt, gicp ? 1e-4 : 1e-8) << tag << " open3d_" << method;
+    EXPECT_NEAR(peer.fitness, fitness_o3d, gicp ? 1e-3 : 1e-9) << tag << " open3d_" << method;
+    // Open3D logs every iteration with 4 decimals; the last row is the final pose's RMSE.
+    ASSERT_GT(peer.iterations, 0) << tag << " open3d_" << method;
+    ASSERT_EQ(peer.log.size(), static_cast<std::size_t>(peer.iterations));
+    EXPECT_NEAR(peer.log.back().fitness, peer.fitness, 1e-4 + 1e-12);
+    std::printf("[ measured ] %s open3d_%s (C++) vs Open3D (Python): %.2e deg, %.2e mm, %d iterations\n", tag.c_str(),
+                method.c_str(), pr, 1e3 * pt, peer.iterations);
   }
 
   static inline std::unique_ptr<test::TempDir> dir_;
