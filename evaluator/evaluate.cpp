@@ -16,6 +16,7 @@
 #include "synthreg/eval/cloud_metrics.hpp"
 #include "synthreg/eval/pose_metrics.hpp"
 #include "synthreg/eval/readers.hpp"
+#include "synthreg/interrupt.hpp"
 #include "synthreg/sha256.hpp"
 
 namespace synthreg::eval {
@@ -195,6 +196,7 @@ Evaluation evaluate(const EvalOptions& options) {
   };
 
   for (const std::string& name : names) {
+    check_interrupted();  // SIGINT / SIGTERM: per method and per problem (regeval exits 130 / 143)
     MethodRecord m;
     m.name = name;
     m.folder = options.results / name;
@@ -337,6 +339,7 @@ Evaluation evaluate(const EvalOptions& options) {
       const std::size_t first = ev.rows.size();
       ev.rows.resize(first + ctx->problems.size());
       tbb::parallel_for(std::size_t{0}, ctx->problems.size(), [&](std::size_t k) {
+        check_interrupted();
         const Problem& p = ctx->problems[k];
         ProblemRow& row = ev.rows[first + k];
         row.method = name, row.dataset = ctx->record.name, row.scene = ctx->record.scene, row.sensor = ctx->record.sensor;

@@ -6,11 +6,13 @@
 #include <iostream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/interrupt.hpp"
 #include "synthreg/eval/evaluate.hpp"
 #include "synthreg/eval/report.hpp"
 #include "synthreg/eval/summary.hpp"
 
 int main(int argc, char** argv) {
+  synthreg::install_interrupt_handlers();
   CLI::App app{"regeval: score registration / depth-refinement results against a synthgen dataset's exact ground truth.\n"
                "Reads results/<method>/ (estimates.csv, 3DMatch .log, Fontana *_result.txt, iterations.csv, trajectory.txt|.log,\n"
                "trajectory_kitti.txt, fused.ply, depth/NNNNNN.png|exr, method.json) and writes results/report/ (per_problem.csv,\n"
@@ -18,6 +20,9 @@ int main(int argc, char** argv) {
                "Metric definitions: docs/evaluation.md."};
   app.set_version_flag("--version", std::string("regeval ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(40);
+  app.footer("Exit codes: 0 ok, 1 error (e.g. a report file that cannot be written: disk full), 2 bad usage,\n"
+             "130 / 143 interrupted by SIGINT / SIGTERM. The report folder is written into a hidden sibling and renamed at the\n"
+             "end: an interrupted or failed run leaves the previous report (if any) and no temporary folder.");
 
   synthreg::eval::EvalOptions opt;
   synthreg::eval::SummaryOptions sopt;
@@ -76,7 +81,9 @@ int main(int argc, char** argv) {
 
   try {
     const synthreg::eval::Evaluation ev = synthreg::eval::evaluate(opt);
+    synthreg::check_interrupted();
     const std::vector<synthreg::eval::GroupSummary> summaries = synthreg::eval::summarise(ev, sopt);
+    synthreg::check_interrupted();
     const std::filesystem::path out = output.empty() ? std::filesystem::path(results) / "report" : std::filesystem::path(output);
     if (!no_report) synthreg::eval::write_report(ev, summaries, out);
     if (!quiet) {
@@ -85,6 +92,9 @@ int main(int argc, char** argv) {
       if (!no_report) std::printf("\nreport: %s\n", out.string().c_str());
     }
     return 0;
+  } catch (const synthreg::Interrupted& e) {
+    std::fprintf(stderr, "regeval: %s: no report written\n", e.what().c_str());
+    return e.exit_code();
   } catch (const synthreg::Error& e) {
     std::fprintf(stderr, "regeval: error: %s\n", e.what());
     return 1;

@@ -1,21 +1,20 @@
 #include <unistd.h>
 
-#include <fstream>
-
 #include "synthreg/error.hpp"
 #include "synthreg/eval/report.hpp"
+#include "synthreg/file_write.hpp"
+#include "synthreg/interrupt.hpp"
 
 namespace synthreg::eval {
 
 namespace fs = std::filesystem;
 
 namespace {
+// Checked through close (a full disk is an error naming the file); each file is a safe point
+// for an interruption, which unwinds into the cleanup below.
 void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
-  out << text;
-  out.close();
-  if (!out) throw Error(path.string() + ": write failed");
+  check_interrupted();
+  write_file_checked(path, text);
 }
 }  // namespace
 
@@ -35,6 +34,7 @@ void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summari
     if (!ev.trajectories.empty()) write_file(tmp / "trajectory.csv", trajectory_csv(ev));
     if (!ev.recon.empty()) write_file(tmp / "recon.csv", recon_csv(ev));
     if (!ev.depth.empty()) write_file(tmp / "depth.csv", depth_csv(ev));
+    check_interrupted();  // the last safe point: after the renames the report is complete
     const fs::path old = parent / ("." + dir.filename().string() + ".old-" + std::to_string(::getpid()));
     if (fs::exists(dir)) fs::rename(dir, old);
     fs::rename(tmp, dir);

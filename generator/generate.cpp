@@ -8,14 +8,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <iomanip>
 #include <sstream>
 
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 #include "synthreg/generator/overlap.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/interrupt.hpp"
 #include "synthreg/noise/lidar.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/scan_ply.hpp"
@@ -48,11 +49,10 @@ std::string view_name(std::size_t i) {
   return s.str();
 }
 
+// Every file written is also a safe point for an interruption (SIGINT / SIGTERM).
 void write_text(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
-  out << text;
-  if (!out) throw Error(path.string() + ": write failed");
+  check_interrupted();
+  write_file_checked(path, text);
 }
 
 struct ViewStats {
@@ -87,6 +87,7 @@ ViewStats view_stats(const CapturedView& v) {
 
 // One view's image and cloud files. Pure function of the view: safe to run views in parallel.
 void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntrinsics& k, const CapturedView& v) {
+  check_interrupted();
   const std::string name = view_name(index);
   const int w = k.width, h = k.height;
   const std::size_t n = k.pixel_count();
@@ -328,6 +329,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   std::vector<std::vector<Vec3f>> exact_world(n_views);
   std::vector<ScanStats> stats(n_views);
   for (std::size_t i = 0; i < n_views; ++i) {
+    check_interrupted();
     auto t0 = Clock::now();
     const ScanModel& model = *model_of[i];
     const auto view = static_cast<std::uint32_t>(i);
@@ -370,6 +372,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   std::vector<std::unique_ptr<ScanOverlapTarget>> targets(n_views);
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, n_views, [&](std::size_t i) {
+      check_interrupted();
       targets[i] = std::make_unique<ScanOverlapTarget>(exact_world[i], T_world_sensor[i].topRightCorner<3, 1>(),
                                                        model_of[i]->angular_spacing());
     });
@@ -378,6 +381,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, n_views * n_views, [&](std::size_t p) {
       const std::size_t s = p / n_views, t = p % n_views;
+      check_interrupted();
       if (s != t) overlap[p] = scan_overlap(exact_world[s], *targets[t]);
     });
   });
@@ -414,11 +418,13 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   } else {
     problems = make_problems(opt.problems, n_views, eligible, centroid_target, opt.seed);
   }
+  check_interrupted();
   write_problems_csv(tmp / "problems.csv", problems);
   summary.problems = problems.size();
 
   std::vector<StampedPose> stamped;
   for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), T_world_sensor[i]});
+  check_interrupted();
   write_tum(tmp / "groundtruth.txt", stamped);
   write_log(tmp / "trajectory.log", T_world_sensor);
 
@@ -482,6 +488,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
   summary.seconds_write += seconds_since(t0);
 
+  check_interrupted();  // the last safe point: after the rename the dataset is complete
   move_into_place(tmp, target);
   guard.release();
   summary.output = target;
@@ -531,6 +538,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   auto t0 = Clock::now();
   const fs::path scene_path = opt.scene.empty() ? default_scene_path() : opt.scene;
   const Scene scene = load_scene(scene_path, opt.load);
+  check_interrupted();
   const std::string scene_sha = sha256_file(scene_path);
   summary.seconds_load = seconds_since(t0);
   summary.scene = scene_path;
@@ -540,6 +548,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   t0 = Clock::now();
   const RayCaster caster(scene, opt.threads);
   summary.seconds_bvh = seconds_since(t0);
+  check_interrupted();
   if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty())
     return generate_scans(opt, scene, scene_path, scene_sha, caster, std::move(problems), target, std::move(summary), t_start);
 
@@ -567,9 +576,11 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     const std::size_t last = std::min(n_views, first + chunk);
     t0 = Clock::now();
     chunk_views.resize(last - first);
-    for (std::size_t i = first; i < last; ++i)
+    for (std::size_t i = first; i < last; ++i) {
+      check_interrupted();
       capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[i], opt.render, opt.seed,
                    static_cast<std::uint32_t>(i), chunk_views[i - first]);
+    }
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
     arena.execute([&] {
@@ -588,6 +599,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   std::vector<double> overlap(n_views * n_views, 1.0);
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, n_views * n_views, [&](std::size_t p) {
+      check_interrupted();
       const std::size_t s = p / n_views, t = p % n_views;
       if (s != t)
         overlap[p] = view_overlap(opt.intrinsics, exact_depth[s], rig.T_world_camera[s], exact_depth[t], rig.T_world_camera[t]);
@@ -634,12 +646,14 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   } else {
     problems = make_problems(opt.problems, n_views, overlap, centroid_target, opt.seed);
   }
+  check_interrupted();
   write_problems_csv(tmp / "problems.csv", problems);
   summary.problems = problems.size();
 
   // 5. Trajectories, intrinsics, TUM indexes, manifest.
   std::vector<StampedPose> stamped;
   for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), rig.T_world_camera[i]});
+  check_interrupted();
   write_tum(tmp / "groundtruth.txt", stamped);
   write_log(tmp / "trajectory.log", rig.T_world_camera);
   const PinholeIntrinsics& k = opt.intrinsics;
@@ -712,6 +726,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   summary.seconds_write += seconds_since(t0);
 
   // 6. Into place.
+  check_interrupted();  // the last safe point: after the rename the dataset is complete
   move_into_place(tmp, target);
   guard.release();
 

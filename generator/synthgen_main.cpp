@@ -7,6 +7,7 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/generator/generate.hpp"
+#include "synthreg/interrupt.hpp"
 
 namespace {
 
@@ -38,10 +39,13 @@ std::vector<std::string> recorded_command_line(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  synthreg::install_interrupt_handlers();
   CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1).\n"
                "With no scene it renders the bundled default scene (room.gltf)."};
   app.set_version_flag("--version", std::string("synthgen ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(38);
+  app.footer("Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted by SIGINT / SIGTERM. An interrupted or failed\n"
+             "run leaves no dataset and no temporary folder (the dataset is written into a hidden sibling and renamed at the end).");
 
   synthreg::GenerateOptions opt;
   std::string scene, output = "dataset", camera = "kinect_v1", shading = "lambert";
@@ -199,6 +203,9 @@ int main(int argc, char** argv) {
                   s.seconds_bvh, s.seconds_render, s.seconds_write);
     }
     return 0;
+  } catch (const synthreg::Interrupted& e) {
+    std::fprintf(stderr, "synthgen: %s: no dataset written\n", e.what().c_str());
+    return e.exit_code();
   } catch (const synthreg::Error& e) {
     std::fprintf(stderr, "synthgen: error: %s\n", e.what());
     return 1;

@@ -5,7 +5,9 @@
 #include <tbb/parallel_for.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -22,7 +24,9 @@
 
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/interrupt.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/problems_io.hpp"
@@ -32,6 +36,7 @@
 #include "synthreg/registration/multiview.hpp"
 #include "synthreg/registration/registration.hpp"
 #include "synthreg/results_io.hpp"
+#include "synthreg/sha256.hpp"
 
 namespace fs = std::filesystem;
 using namespace synthreg;
@@ -72,6 +77,8 @@ using ViewCloud = PreparedView;  // a view's cloud or why there is none
 class Progress {
  public:
   Progress(bool enabled, std::size_t total) : enabled_(enabled), total_(total) {}
+  /// Problems done by an interrupted run (--resume) or a finished method: counted, not run.
+  void skip(std::size_t n) { done_ += n; }
   void tick(const std::string& method) {
     const std::size_t done = ++done_;
     if (!enabled_) return;
@@ -146,10 +153,13 @@ struct RunOptions {
   double fused_voxel = 0.01;
   bool refine_depth = false;
   bool overwrite = false;
+  bool resume = false;
   bool quiet = false;
 };
 
-/// Writes one method's folder into a temporary sibling and renames it into place.
+/// Writes one method's folder into a temporary sibling and renames it into place. An
+/// interruption or a write error while writing removes the temporary folder and leaves any
+/// previous folder as it was.
 void write_method_folder(const fs::path& final_dir, const std::function<void(const fs::path&)>& write, bool overwrite) {
   if (fs::exists(final_dir) && !overwrite)
     throw Error(final_dir.string() + ": exists (use --overwrite to replace it)");
@@ -159,6 +169,7 @@ void write_method_folder(const fs::path& final_dir, const std::function<void(con
   fs::create_directories(tmp);
   try {
     write(tmp);
+    check_interrupted();  // the last safe point: after the rename the folder is complete
   } catch (...) {
     std::error_code ec;
     fs::remove_all(tmp, ec);
@@ -174,9 +185,131 @@ void write_method_folder(const fs::path& final_dir, const std::function<void(con
   }
 }
 
+
+// ---- The resume journal (docs/regrun.md "Interruption and resume") ---------------------------
+// <output>/.partial/<method>/run.json names the run (everything that decides its results);
+// <output>/.partial/<method>/NNNNNN.json is problem NNNNNN's (its position in the run's problem
+// list) estimate and iterations, written atomically when it finishes. Numbers are stored as
+// exact_number text, which reads back to the same double, so a resumed run writes the same bytes.
+
+constexpr int kJournalVersion = 1;
+
+/// The fields of method.json that decide a method's results (what --resume must find unchanged).
+nlohmann::json comparable(const nlohmann::json& meta, bool multiview, bool refine_depth) {
+  nlohmann::json k = nlohmann::json::object();
+  for (const char* f : {"name", "version", "tool", "parameters", "preprocess", "needs", "dataset", "problems", "problem_count", "timeout_s"})
+    k[f] = meta.contains(f) ? meta[f] : nlohmann::json();
+  k["multiview"] = multiview;
+  k["refine_depth"] = refine_depth;
+  return k;
+}
+
+/// "parameters, dataset": the top-level fields in which two run keys differ.
+std::string differences(const nlohmann::json& a, const nlohmann::json& b) {
+  std::set<std::string> keys;
+  for (const auto& [k, v] : a.items()) keys.insert(k);
+  for (const auto& [k, v] : b.items()) keys.insert(k);
+  std::string out;
+  for (const std::string& k : keys) {
+    const nlohmann::json va = a.contains(k) ? a[k] : nlohmann::json(), vb = b.contains(k) ? b[k] : nlohmann::json();
+    if (va != vb) out += (out.empty() ? "" : ", ") + k;
+  }
+  return out.empty() ? "format" : out;
+}
+
+std::string record_name(std::size_t index) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%06zu.json", index);
+  return name;
+}
+
+/// The double that `text` (written by exact_number) stands for, if it reads back to the same text.
+std::optional<double> exact_value(const nlohmann::json& j) {
+  if (!j.is_string()) return std::nullopt;
+  const std::string text = j.get<std::string>();
+  double x = 0.0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), x);
+  if (ec != std::errc() || end != text.data() + text.size() || exact_number(x) != text) return std::nullopt;
+  return x;
+}
+
+std::string record_json(std::size_t index, const Estimate& e, const std::vector<IterationRecord>& iterations) {
+  nlohmann::json T = nlohmann::json::array();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) T.push_back(exact_number(e.T_target_source(r, c)));
+  nlohmann::json its = nlohmann::json::array();
+  for (const IterationRecord& it : iterations) its.push_back({it.iteration, exact_number(it.rmse), exact_number(it.fitness)});
+  const nlohmann::json j = {{"index", index},      {"id", e.id},         {"status", e.status},    {"runtime_s", exact_number(e.runtime_s)},
+                            {"T_target_source", T}, {"reason", e.reason}, {"iterations", its}};
+  return j.dump() + "\n";
+}
+
+/// Reads a problem's record; false (the problem is run again) if it is missing, broken or not this problem's.
+bool read_record(const fs::path& file, std::size_t index, std::uint64_t id, Estimate& e, std::vector<IterationRecord>& iterations) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return false;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    if (j.at("index").get<std::size_t>() != index || j.at("id").get<std::uint64_t>() != id) return false;
+    Estimate out;
+    out.id = id;
+    out.status = j.at("status").get<std::string>();
+    out.reason = j.at("reason").get<std::string>();
+    const auto runtime = exact_value(j.at("runtime_s"));
+    const nlohmann::json& T = j.at("T_target_source");
+    if (!runtime || !T.is_array() || T.size() != 12) return false;
+    out.runtime_s = *runtime;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) {
+        const auto v = exact_value(T[static_cast<std::size_t>(4 * r + c)]);
+        if (!v) return false;
+        out.T_target_source(r, c) = *v;
+      }
+    std::vector<IterationRecord> its;
+    for (const nlohmann::json& row : j.at("iterations")) {
+      const auto rmse = exact_value(row.at(1)), fitness = exact_value(row.at(2));
+      if (!rmse || !fitness) return false;
+      its.push_back({id, row.at(0).get<int>(), *rmse, *fitness});
+    }
+    e = std::move(out);
+    iterations = std::move(its);
+    return true;
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+/// The run key recorded in a journal's run.json; null if there is none or it cannot be read.
+nlohmann::json journal_key(const fs::path& journal) {
+  std::ifstream in(journal / "run.json", std::ios::binary);
+  if (!in) return nullptr;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    if (j.at("format") != "regrun-journal" || j.at("format_version") != kJournalVersion) return nullptr;
+    return j.at("run");
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+
+std::size_t journal_records(const fs::path& journal) {
+  std::size_t n = 0;
+  std::error_code ec;
+  for (fs::directory_iterator it(journal, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string f = it->path().filename().string();
+    n += f != "run.json" && f[0] != '.' && it->path().extension() == ".json";
+  }
+  return n;
+}
+
+/// What a method of this run does: run from scratch, continue its journal, or nothing (its
+/// folder is already the complete result of this run; --resume only).
+enum class Plan { fresh, resume, finished };
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  install_interrupt_handlers();
   CLI::App app{"regrun: run registration methods over a dataset's problems and write results/<method>/ "
                "(estimates.csv, iterations.csv, method.json; trajectory.txt and fused.ply with --multiview, depth/ with --refine-depth)."};
   app.set_version_flag("--version", std::string("regrun ") + SYNTHREG_VERSION);
@@ -198,9 +331,17 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--refine-depth", opt.refine_depth,
                "Also refine every view's depth (Algorithm 4, IKCP methods only) and write depth/NNNNNN.png");
-  app.add_flag("--overwrite", opt.overwrite, "Replace existing results/<method>/ folders (atomically)");
+  app.add_flag("--overwrite", opt.overwrite,
+               "Replace existing results/<method>/ folders (atomically) and discard an interrupted run's journal (<output>/.partial/<method>/)");
+  app.add_flag("--resume", opt.resume,
+               "Continue an interrupted run from <output>/.partial/: finished problems are not run again, methods already complete are "
+               "kept; refused if the methods' parameters or the dataset differ");
   app.add_flag("--list-methods", list_methods, "List the method names and exit");
   app.add_flag("-q,--quiet", opt.quiet, "Print nothing but errors");
+  app.footer("Exit codes: 0 ok (per-problem failures are statuses), 1 error (e.g. a file that cannot be written: disk full), 2 bad\n"
+             "usage, 130 / 143 interrupted by SIGINT / SIGTERM. Each finished problem is journaled in <output>/.partial/<method>/; an\n"
+             "interrupted run leaves no results/<method>/ folder of the method it was running and no temporary folder, only the\n"
+             "journal, which --resume continues (the results are then byte-identical to an uninterrupted run's, but for runtime_s).");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -221,6 +362,10 @@ int main(int argc, char** argv) {
   }
   if (opt.threads < 0 || opt.timeout_s < 0 || !(opt.fused_voxel >= 0)) {
     std::cerr << "regrun: --threads, --timeout and --fused-voxel must be >= 0\n";
+    return 2;
+  }
+  if (opt.resume && opt.overwrite) {
+    std::cerr << "regrun: --resume continues an interrupted run, --overwrite discards it: give one of them\n";
     return 2;
   }
 
@@ -254,6 +399,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  const fs::path journal_root = opt.output / ".partial";
   try {
     // Every method is created (and its parameters checked) before anything runs.
     std::vector<std::shared_ptr<const Registration>> registrations;
@@ -283,9 +429,80 @@ int main(int argc, char** argv) {
     }
     if (problems.empty() && !opt.multiview && !opt.refine_depth)
       throw Error((ds.root / "problems.csv").string() + ": no problems to run");
-    for (const std::string& m : opt.methods)
-      if (fs::exists(opt.output / m) && !opt.overwrite)
-        throw Error((opt.output / m).string() + ": exists (use --overwrite to replace it)");
+
+    // What each method's method.json says about the run, and the key --resume compares: the
+    // method.json fields plus the dataset's dataset.json and problems.csv checksums.
+    const std::string dataset_sha = sha256_file(ds.root / "dataset.json");
+    const std::string problems_sha = fs::exists(problems_csv) ? sha256_file(problems_csv) : std::string();
+    std::vector<nlohmann::json> metas, keys;
+    for (std::size_t mi = 0; mi < registrations.size(); ++mi) {
+      const std::string& name = opt.methods[mi];
+      const CloudNeeds needs = registrations[mi]->needs();
+      metas.push_back({{"name", name},
+                       {"version", SYNTHREG_VERSION},
+                       {"tool", "regrun"},
+                       {"parameters", registrations[mi]->parameters()},
+                       {"preprocess", preprocess[mi].to_json()},
+                       {"needs",
+                        {{"normals", needs.normals},
+                         {"colors", needs.colors},
+                         {"covariances", needs.covariances},
+                         {"voxel_size", needs.voxel_size}}},
+                       {"dataset",
+                        {{"path", fs::absolute(opt.dataset).lexically_normal().string()},
+                         {"scene_sha256", ds.scene_sha256},
+                         {"sensor", ds.sensor}}},
+                       {"problems", opt.problems.empty() ? std::string("all") : opt.problems},
+                       {"problem_count", problems.size()},
+                       {"timeout_s", opt.timeout_s},
+                       {"direction", "estimates map source-camera coordinates into target-camera coordinates"}});
+      nlohmann::json key = comparable(metas.back(), opt.multiview, opt.refine_depth);
+      key["dataset"]["dataset_json_sha256"] = dataset_sha;
+      key["dataset"]["problems_csv_sha256"] = problems_sha;
+      if (opt.multiview) key["fused_voxel"] = exact_number(opt.fused_voxel);
+      keys.push_back(std::move(key));
+    }
+
+    // Per method: run it, continue its journal (--resume) or keep its finished folder (--resume).
+    // Decided for every method before anything runs, so a refusal changes nothing.
+    std::vector<Plan> plans;
+    for (std::size_t mi = 0; mi < opt.methods.size(); ++mi) {
+      const std::string& m = opt.methods[mi];
+      const fs::path final_dir = opt.output / m, journal = journal_root / m;
+      const bool has_journal = fs::exists(journal), has_final = fs::exists(final_dir);
+      if (!opt.resume) {
+        if (has_journal && !opt.overwrite)
+          throw Error(journal.string() + ": holds an interrupted run of " + m + " (" + std::to_string(journal_records(journal)) +
+                      " problems done): continue it with --resume, or discard it with --overwrite");
+        if (has_final && !opt.overwrite) throw Error(final_dir.string() + ": exists (use --overwrite to replace it)");
+        plans.push_back(Plan::fresh);
+      } else if (has_journal) {
+        const nlohmann::json recorded = journal_key(journal);
+        if (recorded.is_null())
+          throw Error((journal / "run.json").string() + ": missing or unreadable, cannot resume (discard the journal with --overwrite)");
+        if (recorded != keys[mi])
+          throw Error("--resume: " + journal.string() + " is an interrupted run with other settings (differing: " +
+                      differences(recorded, keys[mi]) +
+                      "); the methods' parameters and the dataset must be those of the interrupted run (--overwrite discards it)");
+        plans.push_back(Plan::resume);
+      } else if (has_final) {
+        nlohmann::json done;
+        try {
+          std::ifstream in(final_dir / "method.json", std::ios::binary);
+          done = nlohmann::json::parse(in);
+        } catch (const std::exception&) {
+          throw Error("--resume: " + final_dir.string() + " exists and has no readable method.json (use --overwrite to replace it)");
+        }
+        const nlohmann::json now = comparable(metas[mi], opt.multiview, opt.refine_depth);
+        const nlohmann::json then = comparable(done, done.contains("multiview"), done.contains("refine_depth"));
+        if (then != now)
+          throw Error("--resume: " + final_dir.string() + " holds the results of a run with other settings (differing: " +
+                      differences(then, now) + "); --overwrite replaces it");
+        plans.push_back(Plan::finished);
+      } else {
+        plans.push_back(Plan::fresh);
+      }
+    }
 
     std::optional<tbb::global_control> limit;
     if (opt.threads > 0) limit.emplace(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(opt.threads));
@@ -298,9 +515,11 @@ int main(int argc, char** argv) {
     }
     if (opt.multiview || opt.refine_depth)
       for (std::size_t v = 0; v < ds.views.size(); ++v) wanted.insert(v);
+    if (std::all_of(plans.begin(), plans.end(), [](Plan p) { return p == Plan::finished; })) wanted.clear();  // nothing to run
     const std::vector<std::size_t> view_list(wanted.begin(), wanted.end());
     std::vector<ViewCloud> raw(ds.views.size());
     tbb::parallel_for(std::size_t{0}, view_list.size(), [&](std::size_t a) {
+      check_interrupted();
       ViewCloud& vc = raw[view_list[a]];
       try {
         auto c = std::make_shared<Cloud>(cloud_from_view(ds, view_list[a]));
@@ -314,31 +533,74 @@ int main(int argc, char** argv) {
     const bool bar = !opt.quiet && ::isatty(STDERR_FILENO);
     Progress progress(bar, problems.size() * registrations.size());
     for (std::size_t mi = 0; mi < registrations.size(); ++mi) {
+      check_interrupted();
       const auto& method = registrations[mi];
       const std::string name = opt.methods[mi];
-      const CloudNeeds needs = method->needs();
-      // This method's clouds: prepared once per view, shared by every problem.
-      std::vector<ViewCloud> prepared(ds.views.size());
-      tbb::parallel_for(std::size_t{0}, view_list.size(), [&](std::size_t a) {
-        const ViewCloud& in = raw[view_list[a]];
-        ViewCloud& out = prepared[view_list[a]];
-        if (!in.error.empty()) {
-          out.error = in.error;
-          return;
-        }
+      const fs::path journal = journal_root / name;
+      if (plans[mi] == Plan::finished) {
+        progress.skip(problems.size());
+        if (!opt.quiet) std::printf("%s: complete in %s, kept (--resume)\n", name.c_str(), (opt.output / name).string().c_str());
+        continue;
+      }
+      // The journal: a fresh run starts a new one (an old one is only here with --overwrite).
+      if (plans[mi] == Plan::fresh) fs::remove_all(journal);
+      fs::create_directories(journal);
+      if (plans[mi] == Plan::fresh) {
         try {
-          // A GLOBAL+LOCAL composite prepares the clouds its local stage wants (the global stage downsamples its own copy).
-          const std::string stage = name.substr(name.find('+') == std::string::npos ? 0 : name.find('+') + 1);
-          out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, stage.rfind("ikcp", 0) == 0, preprocess[mi]));
-          if (out.cloud->empty()) out.error = "view " + std::to_string(view_list[a]) + ": no points left after preparation";
-        } catch (const std::exception& e) {
-          out.error = "view " + std::to_string(view_list[a]) + ": " + e.what();
+          write_file_atomic(journal / "run.json",
+                            json_text({{"format", "regrun-journal"}, {"format_version", kJournalVersion}, {"run", keys[mi]}}));
+        } catch (...) {
+          std::error_code ec;  // a journal without its run.json could not be resumed: none at all
+          fs::remove_all(journal, ec);
+          fs::remove(journal_root, ec);
+          throw;
         }
-      });
+      }
 
       std::vector<Estimate> estimates(problems.size());
       std::vector<std::vector<IterationRecord>> iterations(problems.size());
+      std::vector<char> done(problems.size(), 0);
+      std::size_t resumed = 0;
+      if (plans[mi] == Plan::resume) {
+        for (std::size_t pi = 0; pi < problems.size(); ++pi)
+          if (read_record(journal / record_name(pi), pi, problems[pi].id, estimates[pi], iterations[pi])) done[pi] = 1, ++resumed;
+        std::error_code ec;  // records an interrupted write left half-done
+        for (fs::directory_iterator it(journal, ec), end; !ec && it != end; it.increment(ec))
+          if (it->path().filename().string()[0] == '.') fs::remove(it->path(), ec);
+        progress.skip(resumed);
+        if (!opt.quiet)
+          std::printf("%s: resuming, %zu/%zu problems done by the interrupted run\n", name.c_str(), resumed, problems.size());
+      }
+
+      const CloudNeeds needs = method->needs();
+      // This method's clouds: prepared once per view, shared by every problem.
+      std::vector<ViewCloud> prepared(ds.views.size());
+      const bool need_clouds = resumed < problems.size() || opt.multiview;
+      if (need_clouds)
+        tbb::parallel_for(std::size_t{0}, view_list.size(), [&](std::size_t a) {
+          check_interrupted();
+          const ViewCloud& in = raw[view_list[a]];
+          ViewCloud& out = prepared[view_list[a]];
+          if (!in.error.empty()) {
+            out.error = in.error;
+            return;
+          }
+          try {
+            // A GLOBAL+LOCAL composite prepares the clouds its local stage wants (the global stage downsamples its own copy).
+            const std::string stage = name.substr(name.find('+') == std::string::npos ? 0 : name.find('+') + 1);
+            out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, stage.rfind("ikcp", 0) == 0, preprocess[mi]));
+            if (out.cloud->empty()) out.error = "view " + std::to_string(view_list[a]) + ": no points left after preparation";
+          } catch (const std::exception& e) {
+            out.error = "view " + std::to_string(view_list[a]) + ": " + e.what();
+          }
+        });
+
+      // Problems in parallel. Each is a safe point for an interruption (Interrupted is no
+      // std::exception: the catch below never records it as a failed problem), and each
+      // finished problem is journaled before it counts as done.
       tbb::parallel_for(std::size_t{0}, problems.size(), [&](std::size_t pi) {
+        if (done[pi]) return;
+        check_interrupted();
         const Problem& p = problems[pi];
         Estimate& est = estimates[pi];
         est.id = p.id;
@@ -374,50 +636,43 @@ int main(int argc, char** argv) {
           est.reason = e.what();
         }
         est.runtime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        write_file_atomic(journal / record_name(pi), record_json(pi, est, iterations[pi]));
         progress.tick(name);
       });
 
-      // Multi-view merging and depth refinement.
+      // Multi-view merging and depth refinement (not journaled: redone in full by --resume).
+      check_interrupted();
       std::optional<MultiviewResult> merged;
       std::vector<std::vector<float>> refined;
       if (opt.multiview) merged = run_multiview(ds, problems, *method, prepared);
+      check_interrupted();
       if (opt.refine_depth) refined = run_depth_refinement(ds, name, params[name], merged);
+      check_interrupted();
 
       std::vector<IterationRecord> all_iterations;
       for (const auto& v : iterations) all_iterations.insert(all_iterations.end(), v.begin(), v.end());
-      nlohmann::json meta = {{"name", name},
-                             {"version", SYNTHREG_VERSION},
-                             {"tool", "regrun"},
-                             {"parameters", method->parameters()},
-                             {"preprocess", preprocess[mi].to_json()},
-                             {"needs",
-                              {{"normals", needs.normals},
-                               {"colors", needs.colors},
-                               {"covariances", needs.covariances},
-                               {"voxel_size", needs.voxel_size}}},
-                             {"dataset",
-                              {{"path", fs::absolute(opt.dataset).lexically_normal().string()},
-                               {"scene_sha256", ds.scene_sha256},
-                               {"sensor", ds.sensor}}},
-                             {"problems", opt.problems.empty() ? std::string("all") : opt.problems},
-                             {"problem_count", problems.size()},
-                             {"timeout_s", opt.timeout_s},
-                             {"direction", "estimates map source-camera coordinates into target-camera coordinates"}};
+      nlohmann::json meta = metas[mi];
       if (opt.multiview) meta["multiview"] = merged->description;
       if (opt.refine_depth) meta["refine_depth"] = depth_refinement_description(name, params[name], merged.has_value());
+      // Every file is a safe point; an interruption or a write error removes the temporary folder.
       write_method_folder(opt.output / name, [&](const fs::path& dir) {
+        check_interrupted();
         write_estimates_csv(dir / "estimates.csv", estimates);
+        check_interrupted();
         write_iterations_csv(dir / "iterations.csv", all_iterations);
-        std::ofstream(dir / "method.json", std::ios::binary) << json_text(meta);
+        check_interrupted();
+        write_file_checked(dir / "method.json", json_text(meta));
         if (merged) {
           std::vector<StampedPose> poses;
           for (std::size_t v = 0; v < merged->T_world_camera.size(); ++v)
             poses.push_back({static_cast<double>(v), merged->T_world_camera[v]});
+          check_interrupted();
           write_tum(dir / "trajectory.txt", poses, "estimated trajectory (regrun --multiview, " + name + "; gauge: view 0 at its initial pose)");
           const Cloud fused = fused_cloud(ds, merged->T_world_camera, refined, opt.fused_voxel);
           PointCloud ply;
           ply.points.reserve(fused.size());
           for (const Vec3d& p : fused.points) ply.points.push_back(p.cast<float>());
+          check_interrupted();
           write_ply(dir / "fused.ply", ply);
         }
         if (!refined.empty()) {
@@ -430,19 +685,35 @@ int main(int argc, char** argv) {
             }
             char file[32];
             std::snprintf(file, sizeof file, "%06zu.png", v);
+            check_interrupted();
             write_png_u16(dir / "depth" / file, ds.intrinsics.width, ds.intrinsics.height, 1, png);
           }
         }
-      }, opt.overwrite);
+      }, opt.overwrite || plans[mi] == Plan::resume);
+      // The method's folder is complete: its journal is no longer needed.
+      fs::remove_all(journal);
       if (!opt.quiet) {
         std::size_t ok = 0;
         for (const Estimate& e : estimates) ok += e.status == "ok";
         std::printf("%s: %zu/%zu ok -> %s\n", name.c_str(), ok, estimates.size(), (opt.output / name).string().c_str());
       }
     }
+    std::error_code ec;
+    fs::remove(journal_root, ec);  // only if empty: journals of methods not in this run stay
     std::fflush(stdout);
     if (abandoned > 0) std::_Exit(0);  // timed-out runs still hold threads; their results are not wanted
     return 0;
+  } catch (const Interrupted& e) {
+    std::fflush(stdout);
+    std::error_code ec;
+    if (fs::exists(journal_root, ec))
+      std::fprintf(stderr, "regrun: %s: the finished problems are kept in %s; continue with --resume\n", e.what().c_str(),
+                   journal_root.string().c_str());
+    else
+      std::fprintf(stderr, "regrun: %s: no results written\n", e.what().c_str());
+    std::fflush(stderr);
+    if (abandoned > 0) std::_Exit(e.exit_code());
+    return e.exit_code();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "regrun: error: %s\n", e.what());
     std::fflush(stderr);

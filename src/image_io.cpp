@@ -1,8 +1,10 @@
 #include "synthreg/image_io.hpp"
 
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 
 namespace synthreg {
 
@@ -22,9 +24,15 @@ void write_image(const std::filesystem::path& path, int width, int height, int c
   // value keeps the same pixels giving the same bytes.
   spec.attribute("DateTime", "2000:01:01 00:00:00");
   if (path.extension() == ".png") spec.attribute("png:compressionLevel", 3);
+  // Encoded in memory and written by write_file_checked: OIIO's PNG writer does not report a
+  // failed write (a full disk gave a truncated file and no error).
+  std::vector<unsigned char> bytes;
+  OIIO::Filesystem::IOVecOutput memory(bytes);
+  const bool in_memory = out->supports("ioproxy") && out->set_ioproxy(&memory);
   if (!out->open(path.string(), spec)) throw Error(path.string() + ": cannot write image: " + out->geterror());
   if (!out->write_image(type, data)) throw Error(path.string() + ": cannot write image: " + out->geterror());
   if (!out->close()) throw Error(path.string() + ": cannot write image: " + out->geterror());
+  if (in_memory) write_file_checked(path, std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
 }
 
 template <class T>

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 
 namespace synthreg {
 
@@ -18,8 +19,7 @@ void write_ply(const std::filesystem::path& path, const PointCloud& cloud) {
   const bool has_n = !cloud.normals.empty(), has_c = !cloud.colors.empty();
   if ((has_n && cloud.normals.size() != n) || (has_c && cloud.colors.size() != n))
     throw Error(path.string() + ": point cloud attributes do not match the point count");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
+  std::ostringstream out;
   out << "ply\nformat binary_little_endian 1.0\ncomment synthreg\nelement vertex " << n << "\n"
       << "property float x\nproperty float y\nproperty float z\n";
   if (has_n) out << "property float nx\nproperty float ny\nproperty float nz\n";
@@ -34,7 +34,7 @@ void write_ply(const std::filesystem::path& path, const PointCloud& cloud) {
     if (has_c) std::memcpy(p + (has_n ? 24 : 12), cloud.colors[i].data(), 3);
   }
   out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 namespace {

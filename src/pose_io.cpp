@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 
 namespace synthreg {
 
@@ -17,12 +18,6 @@ std::string exact_number(double value) {
 }
 
 namespace {
-
-std::ofstream open_out(const std::filesystem::path& path) {
-  std::ofstream out(path);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
-  return out;
-}
 
 std::vector<double> numbers_of(const std::string& line, const std::filesystem::path& path, std::size_t line_no) {
   std::vector<double> v;
@@ -49,7 +44,7 @@ void check_rotation(const Mat3d& R, const std::filesystem::path& path, std::size
 }  // namespace
 
 void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>& poses, const std::string& what) {
-  auto out = open_out(path);
+  std::ostringstream out;
   out << "# " << what << ", camera-to-world (T_world_camera)\n# timestamp tx ty tz qx qy qz qw\n";
   for (const StampedPose& p : poses) {
     const auto q = rotation_to_quaternion_xyzw(p.T_world_camera);
@@ -58,7 +53,7 @@ void write_tum(const std::filesystem::path& path, const std::vector<StampedPose>
     for (double c : q) out << ' ' << exact_number(c);
     out << '\n';
   }
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 std::vector<StampedPose> read_tum(const std::filesystem::path& path) {
@@ -85,7 +80,7 @@ std::vector<StampedPose> read_tum(const std::filesystem::path& path) {
 }
 
 void write_log(const std::filesystem::path& path, const std::vector<Mat4d>& poses) {
-  auto out = open_out(path);
+  std::ostringstream out;
   for (std::size_t i = 0; i < poses.size(); ++i) {
     out << i << ' ' << i << ' ' << i + 1 << '\n';
     for (int r = 0; r < 4; ++r) {
@@ -93,7 +88,7 @@ void write_log(const std::filesystem::path& path, const std::vector<Mat4d>& pose
       out << '\n';
     }
   }
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 std::vector<Mat4d> read_log(const std::filesystem::path& path) {

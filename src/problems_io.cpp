@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 #include "synthreg/pose_io.hpp"
 
 namespace synthreg {
@@ -16,8 +17,7 @@ void set_magnitudes(Problem& p) {
 }
 
 void write_problems_csv(const std::filesystem::path& path, const std::vector<Problem>& problems) {
-  std::ofstream out(path);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
+  std::ostringstream out;
   out << "# registration problems: register source view onto target view\n"
          "# t1..t12: row-major 3x4 misplacement T_init, applied to the source after it is put at its true place in the\n"
          "# target camera frame; a method starts from T_init * T_gt (T_gt = inv(T_world_target) * T_world_source, in pairs.csv)\n"
@@ -32,7 +32,7 @@ void write_problems_csv(const std::filesystem::path& path, const std::vector<Pro
     row.append(",").append(std::to_string(p.seed));
     out << row << '\n';
   }
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 std::vector<Problem> read_problems_csv(const std::filesystem::path& path) {

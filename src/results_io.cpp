@@ -3,8 +3,10 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 #include "synthreg/pose_io.hpp"
 
 namespace synthreg {
@@ -21,8 +23,7 @@ std::string csv_safe(std::string text) {
 }  // namespace
 
 void write_estimates_csv(const std::filesystem::path& path, const std::vector<Estimate>& estimates) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
+  std::ostringstream out;
   out << "# estimates: t00..t23 is the row-major 3x4 of the full estimated source->target transform\n"
          "# (source-camera coordinates into target-camera coordinates), not a correction of the initial guess\n"
          "id,status,runtime_s,t00,t01,t02,t03,t10,t11,t12,t13,t20,t21,t22,t23,reason\n";
@@ -33,16 +34,15 @@ void write_estimates_csv(const std::filesystem::path& path, const std::vector<Es
     row.append(",").append(csv_safe(e.reason));
     out << row << '\n';
   }
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 void write_iterations_csv(const std::filesystem::path& path, const std::vector<IterationRecord>& iterations) {
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw Error(path.string() + ": cannot open for writing");
+  std::ostringstream out;
   out << "id,iteration,rmse,fitness\n";
   for (const IterationRecord& r : iterations)
     out << r.id << ',' << r.iteration << ',' << exact_number(r.rmse) << ',' << exact_number(r.fitness) << '\n';
-  if (!out) throw Error(path.string() + ": write failed");
+  write_file_checked(path, out.str());
 }
 
 }  // namespace synthreg
