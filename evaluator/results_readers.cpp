@@ -14,8 +14,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
 // Whitespace-separated numbers; false if a token is not a number.
 bool numbers(const std::string& text, std::vector<double>& out) {
   out.clear();

@@ -25,6 +25,21 @@ double number(const nlohmann::json& object, const char* name, const std::string&
   return value.get<double>();
 }
 
+// A pixel count: a whole number that fits an int (the range is PinholeIntrinsics::validate's).
+int whole_number(const nlohmann::json& object, const char* name, const std::string& where) {
+  const double value = number(object, name, where);
+  if (value != std::floor(value) || std::fabs(value) > 1e9) throw Error(where + ": field '" + name + "' is not a whole number");
+  return static_cast<int>(value);
+}
+
+// An optional string field: absent is "", anything but a string is an error.
+std::string optional_string(const nlohmann::json& object, const char* name, const std::string& where) {
+  if (!object.contains(name)) return {};
+  const nlohmann::json& value = object.at(name);
+  if (!value.is_string()) throw Error(where + ": field '" + name + "' is not a string");
+  return value.get<std::string>();
+}
+
 // A view's 4×4 pose, row-major: 16 finite numbers forming a rigid transform (RᵀR = I to 1e-6, det R > 0).
 Mat4d pose(const nlohmann::json& view, const char* name, const std::string& where) {
   const nlohmann::json& values = field(view, name, where);
@@ -75,7 +90,7 @@ Dataset open_dataset(const fs::path& dir) {
     throw Error(where + ": not valid JSON: " + e.what());
   }
   const nlohmann::json& m = d.manifest;
-  if (!m.is_object() || m.value("format", std::string()) != "synthreg-dataset")
+  if (!m.is_object() || !m.contains("format") || m.at("format") != "synthreg-dataset")
     throw Error(where + ": field 'format' is not \"synthreg-dataset\"");
   if (number(m, "format_version", where) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
   if (m.contains("output")) {
@@ -83,14 +98,14 @@ Dataset open_dataset(const fs::path& dir) {
     if (output != "scan") throw Error(where + ": field 'output' is " + output.dump() + ", expected \"scan\" (or absent for images)");
     d.output = DatasetOutput::scan;
   }
-  if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = m.at("sensor").value("model", std::string());
-  if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = m.at("scene").value("sha256", std::string());
+  if (m.contains("sensor") && m.at("sensor").is_object()) d.sensor = optional_string(m.at("sensor"), "model", where + ": sensor");
+  if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = optional_string(m.at("scene"), "sha256", where + ": scene");
 
   if (!d.is_scan()) {
     const nlohmann::json& k = field(m, "intrinsics", where);
     const std::string kw = where + ": intrinsics";
-    d.intrinsics.width = static_cast<int>(number(k, "width", kw));
-    d.intrinsics.height = static_cast<int>(number(k, "height", kw));
+    d.intrinsics.width = whole_number(k, "width", kw);
+    d.intrinsics.height = whole_number(k, "height", kw);
     d.intrinsics.fx = number(k, "fx", kw);
     d.intrinsics.fy = number(k, "fy", kw);
     d.intrinsics.cx = number(k, "cx", kw);

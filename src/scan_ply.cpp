@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/file_write.hpp"
 
 namespace synthreg {
 namespace {
@@ -58,11 +59,7 @@ void write_scan_ply(const std::filesystem::path& path, const Scan& scan, const s
     put(out, &p.range, 4);
     put(out, &p.instance, 2);
   }
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw Error(path.string() + ": cannot open for writing");
-  f.write(header.data(), static_cast<std::streamsize>(header.size()));
-  f.write(body.data(), static_cast<std::streamsize>(body.size()));
-  if (!f) throw Error(path.string() + ": write failed");
+  write_file_checked(path, header + std::string(body.data(), body.size()));
 }
 
 Scan read_scan_ply(const std::filesystem::path& path) {
@@ -110,6 +107,15 @@ Scan read_scan_ply(const std::filesystem::path& path) {
   if (!have_format) throw file_error(file, "header", "no format line");
   if (!have_vertex) throw file_error(file, "header", "no vertex element");
   if (prop != std::size(kProperties)) throw file_error(file, "header", "has " + std::to_string(prop) + " of the 10 scan properties");
+  // The header's count is checked against the bytes that follow before anything is allocated:
+  // a corrupt count must be a "truncated" error, not an allocation of count × 36 bytes (or an overflow).
+  const std::streamoff body_start = f.tellg();
+  f.seekg(0, std::ios::end);
+  const std::streamoff file_end = f.tellg();
+  f.seekg(body_start);
+  if (body_start < 0 || file_end < body_start ||
+      count > static_cast<std::size_t>(file_end - body_start) / kRecordBytes)
+    throw file_error(file, "vertex data", "truncated: expected " + std::to_string(count) + " points");
   std::vector<char> body(count * kRecordBytes);
   f.read(body.data(), static_cast<std::streamsize>(body.size()));
   if (static_cast<std::size_t>(f.gcount()) != body.size())
