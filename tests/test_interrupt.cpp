@@ -136,20 +136,6 @@ std::vector<std::string> files_under(const fs::path& root) {
   return out;
 }
 
-/// estimates.csv without its runtime_s column (the one field that may differ between runs).
-std::string without_runtime(const fs::path& p) {
-  std::stringstream in(read_text(p)), out;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#' || line.rfind("id,", 0) == 0) {
-      out << line << "\n";
-      continue;
-    }
-    const std::size_t a = line.find(','), b = line.find(',', a + 1), c = line.find(',', b + 1);
-    out << line.substr(0, b) << line.substr(c) << "\n";
-  }
-  return out.str();
-}
-
 /// runtime_s of each data row of estimates.csv, in file order.
 std::vector<std::string> runtimes(const fs::path& p) {
   std::vector<std::string> out;
@@ -289,7 +275,7 @@ TEST(Interrupt, RegrunResumeMatchesAnUninterruptedRun) {
   ASSERT_EQ(files_under(out), files_under(f.reference()));  // the journal is gone, nothing else is new
   for (const std::string& file : files_under(f.reference())) {
     if (fs::path(file).filename() == "estimates.csv")
-      EXPECT_EQ(without_runtime(out / file), without_runtime(f.reference() / file)) << file;
+      EXPECT_EQ(test::without_runtime(out / file), test::without_runtime(f.reference() / file)) << file;
     else
       EXPECT_EQ(read_text(out / file), read_text(f.reference() / file)) << file;
   }
@@ -411,7 +397,7 @@ TEST(DiskFull, RegrunFailsCleanlyAndResumes) {
       EXPECT_EQ(read_text(out / file), read_text(f.reference() / file)) << file;
     }
   }
-  EXPECT_EQ(without_runtime(out / "icp_p2l" / "estimates.csv"), without_runtime(f.reference() / "icp_p2l" / "estimates.csv"));
+  EXPECT_EQ(test::without_runtime(out / "icp_p2l" / "estimates.csv"), test::without_runtime(f.reference() / "icp_p2l" / "estimates.csv"));
 
   const fs::path out2 = dir / "results2";
   code = run(regrun_args(f.ds, out2, {"-q"}), dir / "log2.txt", 300);

@@ -29,27 +29,11 @@ namespace {
 
 const fs::path kRoom = fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf";
 
-
 RunResult run(const std::string& tool, const std::string& args, const fs::path& log_dir) {
   return run_command(tool + " " + args, log_dir / "log.txt");
 }
 
 RunResult regrun(const std::string& args, const fs::path& log_dir) { return run(SYNTHREG_REGRUN, args, log_dir); }
-
-
-/// estimates.csv without its runtime_s column (the one field that may differ between runs).
-std::string without_runtime(const fs::path& p) {
-  std::stringstream in(read_text(p)), out;
-  for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#' || line.rfind("id,", 0) == 0) {
-      out << line << "\n";
-      continue;
-    }
-    const std::size_t a = line.find(','), b = line.find(',', a + 1), c = line.find(',', b + 1);
-    out << line.substr(0, b) << line.substr(c) << "\n";
-  }
-  return out.str();
-}
 
 double rre_deg(const Mat4d& a, const Mat4d& b) {
   return rotation_angle(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>()) * 180.0 / std::numbers::pi;
@@ -86,7 +70,7 @@ TEST(Regrun, EstimatesAreCloseToTruthAndDeterministic) {
   for (const Problem& p : problems)
     if (p.rot_deg <= 10.0 && p.trans_m <= 0.2 && chosen.size() < 3) {
       chosen.push_back(p);
-      ids += (ids.empty() ? "" : ",") + std::to_string(p.id);
+      ids.append(ids.empty() ? "" : ",").append(std::to_string(p.id));  // not "a" + b: GCC 12's false -Wrestrict
     }
   ASSERT_GE(chosen.size(), 3u);
   const std::string methods =
@@ -111,7 +95,7 @@ TEST(Regrun, EstimatesAreCloseToTruthAndDeterministic) {
       EXPECT_LT(rte_m(e.T_target_source, truth), 3e-3) << m << " problem " << p.id << " (start " << p.trans_m << " m)";
     }
     // Byte-identical at 1 and 2 threads, but for runtime_s.
-    EXPECT_EQ(without_runtime(dir / "a" / m / "estimates.csv"), without_runtime(dir / "b" / m / "estimates.csv"));
+    EXPECT_EQ(test::without_runtime(dir / "a" / m / "estimates.csv"), test::without_runtime(dir / "b" / m / "estimates.csv"));
     EXPECT_EQ(read_text(dir / "a" / m / "iterations.csv"), read_text(dir / "b" / m / "iterations.csv"));
     EXPECT_EQ(read_text(dir / "a" / m / "method.json"), read_text(dir / "b" / m / "method.json"));
     const auto meta = nlohmann::json::parse(read_text(dir / "a" / m / "method.json"));

@@ -57,6 +57,19 @@ std::string read_text(const std::filesystem::path& path) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
+std::string without_runtime(const std::filesystem::path& estimates_csv) {
+  std::stringstream in(read_text(estimates_csv)), out;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#' || line.rfind("id,", 0) == 0) {
+      out << line << "\n";
+      continue;
+    }
+    const std::size_t a = line.find(','), b = line.find(',', a + 1), c = line.find(',', b + 1);
+    out << line.substr(0, b) << line.substr(c) << "\n";
+  }
+  return out.str();
+}
+
 int run_status(const std::string& command_line) {
   const int status = std::system(command_line.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
