@@ -3,7 +3,7 @@
 # (kinect_v1, tof) of the bundled room, scored by regeval. The problems are generated with a
 # seed no method was tuned on (the tests and the tuning used seed 0 and other scenes' pairs).
 #
-# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT] [VOXEL] [ITERS] [PROBLEMS]
+# usage: bench/sensor_study.sh [BUILD_DIR] [OUT_DIR] [METHODS] [WIDTH HEIGHT] [VOXEL] [ITERS] [PROBLEMS] [SENSORS]
 #   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method,
 #   the image size to 320x240, VOXEL to 0.02 m: every method gets the same clouds, downsampled
 #   at VOXEL by regrun (`--param M.preprocess.voxel_size`; IKCP's own default is 0.02 m too),
@@ -17,6 +17,9 @@
 #   IKCP (its EM converges) and multiscale_icp (its levels are 50/30/14) keep their own.
 #   PROBLEMS (default: all) keeps the first PROBLEMS problems of problems.csv (e.g. 200), so regrun
 #   runs and regeval scores exactly those (regeval counts a problem without a result as failed).
+#   SENSORS (default "kinect_v1 tof"): the sensors to run. The Open3D peers (open3d_icp_p2p,
+#   open3d_icp_p2l, open3d_gicp, open3d_color_icp; docs/registration.md "Peer backends") take the
+#   same voxel and ITERS settings as their counterparts.
 # Writes OUT_DIR/<sensor>/{ds,results,results/report} and prints each sensor's summary.md.
 set -euo pipefail
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -28,10 +31,11 @@ H=${5:-240}
 VOXEL=${6:-0.02}
 ITERS=${7:-}
 PROBLEMS=${8:-}
+SENSORS=${9:-kinect_v1 tof}
 [[ "$BUILD" = /* ]] || BUILD="$ROOT/$BUILD"
 SEED=20261217
 mkdir -p "$OUT"
-for sensor in kinect_v1 tof; do
+for sensor in $SENSORS; do
   d="$OUT/$sensor"
   rm -rf "$d"
   mkdir -p "$d"
@@ -51,7 +55,8 @@ for sensor in kinect_v1 tof; do
   for m in "${list[@]}"; do
     params+=(--param "$m.preprocess.voxel_size=$VOXEL")
     case "$m" in
-      icp_p2p|icp_p2l|gicp|color_icp|color6d_icp|color6d_gicp) [[ -z "$ITERS" ]] || params+=(--param "$m.max_iterations=$ITERS") ;;
+      icp_p2p|icp_p2l|gicp|color_icp|color6d_icp|color6d_gicp|open3d_icp_p2p|open3d_icp_p2l|open3d_gicp|open3d_color_icp)
+        [[ -z "$ITERS" ]] || params+=(--param "$m.max_iterations=$ITERS") ;;
     esac
   done
   "$BUILD/registration/regrun" "$d/ds" --methods "$METHODS" "${params[@]}" --timeout 60 -o "$d/results"
