@@ -241,25 +241,35 @@ Cloud prepare_feature_cloud(const Cloud& cloud, const FeatureCloudOptions& optio
   return down;
 }
 
-std::string prepare_feature_pair(const Cloud& source_in, const Cloud& target_in, const FeatureCloudOptions& cloud_options,
-                                 const FpfhOptions& feature_options, int threads, FeaturePair& out) {
+std::string prepare_feature_clouds(const Cloud& source_in, const Cloud& target_in, const FeatureCloudOptions& cloud_options,
+                                   int threads, Cloud& source_out, Cloud& target_out) {
   if (auto why = check_cloud(source_in, "source", 3); !why.empty()) return why;
   if (auto why = check_cloud(target_in, "target", 3); !why.empty()) return why;
   if (!(cloud_options.voxel_size > 0.0) && (!source_in.has_normals() || !target_in.has_normals()))
     return "FPFH needs normals (voxel_size = 0 uses the input clouds as given)";
-  out.source = prepare_feature_cloud(source_in, cloud_options, threads);
-  out.target = prepare_feature_cloud(target_in, cloud_options, threads);
-  if (auto why = check_cloud(out.source, "downsampled source", 3); !why.empty()) return why;
-  if (auto why = check_cloud(out.target, "downsampled target", 3); !why.empty()) return why;
+  source_out = prepare_feature_cloud(source_in, cloud_options, threads);
+  target_out = prepare_feature_cloud(target_in, cloud_options, threads);
+  if (auto why = check_cloud(source_out, "downsampled source", 3); !why.empty()) return why;
+  if (auto why = check_cloud(target_out, "downsampled target", 3); !why.empty()) return why;
+  return "";
+}
+
+std::string check_described(std::size_t described, std::size_t total, const char* which, double radius) {
+  if (described >= 3) return "";
+  return "degenerate features: " + std::to_string(described) + " of the " + std::to_string(total) + " downsampled " +
+         which + " points have neighbours within feature_radius " + exact_number(radius) + " m (at least 3 are needed)";
+}
+
+std::string prepare_feature_pair(const Cloud& source_in, const Cloud& target_in, const FeatureCloudOptions& cloud_options,
+                                 const FpfhOptions& feature_options, int threads, FeaturePair& out) {
+  if (auto why = prepare_feature_clouds(source_in, target_in, cloud_options, threads, out.source, out.target); !why.empty())
+    return why;
   out.source_features = compute_fpfh(out.source, feature_options);
   out.target_features = compute_fpfh(out.target, feature_options);
   for (const auto& [which, f] : {std::pair{"source", &out.source_features}, std::pair{"target", &out.target_features}}) {
     std::size_t described = 0;
     for (const Fpfh& h : *f) described += std::any_of(h.begin(), h.end(), [](double v) { return v != 0.0; });
-    if (described < 3)
-      return "degenerate features: " + std::to_string(described) + " of the " + std::to_string(f->size()) +
-             " downsampled " + which + " points have neighbours within feature_radius " +
-             exact_number(feature_options.radius) + " m (at least 3 are needed)";
+    if (auto why = check_described(described, f->size(), which, feature_options.radius); !why.empty()) return why;
   }
   return "";
 }

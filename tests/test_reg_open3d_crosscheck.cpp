@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "synthreg/dataset.hpp"
+#include "synthreg/error.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/registration.hpp"
@@ -200,6 +201,31 @@ TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
   std::printf("[ measured ] from the truth: color_icp ours %.4f deg / %.3f mm, Open3D %.4f deg / %.3f mm; "
               "icp_p2l %.4f deg / %.3f mm\n",
               rre_ours, 1e3 * rte_ours, rre_o3d, 1e3 * rte_o3d, rre_p2l, 1e3 * rte_p2l);
+}
+
+// The peer methods' bad input: a per-problem "failed" with the reason, never a crash; bad
+// parameters are errors naming the method (as ours).
+TEST_F(RegOpen3d, PeerBadInputIsAFailedStatus) {
+  if (!peer_built()) GTEST_SKIP() << "SynthReg was built without Open3D";
+  const Cloud target = corner_scene(0.025);
+  Cloud tiny;
+  for (int i = 0; i < 4; ++i) tiny.points.emplace_back(0.1 * i, 0.0, 0.0);
+  const Mat4d I = Mat4d::Identity();
+  for (const char* m : {"open3d_icp_p2p", "open3d_icp_p2l", "open3d_gicp", "open3d_color_icp", "open3d_ransac", "open3d_fgr"}) {
+    const auto reg = make_registration(m);
+    const RegistrationResult r = reg->align(tiny, target, I);
+    EXPECT_EQ(r.status, "failed") << m;
+    EXPECT_FALSE(r.reason.empty()) << m;
+    EXPECT_EQ(r.T_target_source, I) << m;
+  }
+  Cloud bare = target;  // no covariances: GICP must say so
+  bare.covariances.clear();
+  const RegistrationResult g = make_registration("open3d_gicp")->align(bare, bare, I);
+  EXPECT_EQ(g.status, "failed");
+  EXPECT_NE(g.reason.find("covariances"), std::string::npos) << g.reason;
+  EXPECT_THROW((void)make_registration("open3d_icp_p2l", {{"translation_tolerance", "1e-6"}}), Error);
+  EXPECT_THROW((void)make_registration("open3d_icp_p2p", {{"kernel", "huber"}}), Error);
+  EXPECT_THROW((void)make_registration("open3d_color_icp", {{"lambda_geometric", "2"}}), Error);
 }
 
 }  // namespace

@@ -120,7 +120,7 @@ RegistrationResult from_open3d(const o3r::RegistrationResult& r) {
   out.T_target_source = r.transformation_;
   out.rmse = r.inlier_rmse_;
   out.fitness = r.fitness_;
-  out.converged = true;
+  out.converged = true;  // the local methods set it from the iteration count
   if (r.correspondence_set_.empty()) {
     out.status = "failed";
     out.reason = "no correspondences within max_correspondence_distance";
@@ -251,6 +251,7 @@ class Open3dLocal final : public Registration {
         RegistrationResult out = from_open3d(r);
         out.log = call.iterations(0);
         out.iterations = static_cast<int>(out.log.size());
+        out.converged = out.iterations < max_iterations_;  // Open3D stopped on its relative criteria
         return out;
       });
     } catch (const std::exception& e) {
@@ -369,17 +370,21 @@ class Open3dGlobal final : public Registration {
 
   [[nodiscard]] RegistrationResult align(const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess) const override {
     try {
-      const Cloud source = prepare_feature_cloud(source_in, cloud_, threads_);
-      const Cloud target = prepare_feature_cloud(target_in, cloud_, threads_);
-      if (source.size() < 3 || target.size() < 3)
-        return failed_result(T_guess, name_ + ": fewer than 3 points after downsampling (source " +
-                                          std::to_string(source.size()) + ", target " + std::to_string(target.size()) + ")");
+      // Our methods' clouds and checks (fpfh.hpp), Open3D's features.
+      Cloud source, target;
+      if (auto why = prepare_feature_clouds(source_in, target_in, cloud_, threads_, source, target); !why.empty())
+        return failed_result(T_guess, name_ + ": " + why);
       const auto src = to_open3d(source, true, false, false);
       const auto tgt = to_open3d(target, true, false, false);
       const Call call(threads_);
       const open3d::geometry::KDTreeSearchParamHybrid search(feature_radius_, feature_max_nn_);
       const auto fs = o3r::ComputeFPFHFeature(src, search);
       const auto ft = o3r::ComputeFPFHFeature(tgt, search);
+      for (const auto& [which, f] : {std::pair{"source", fs.get()}, std::pair{"target", ft.get()}}) {
+        const auto described = static_cast<std::size_t>((f->data_.array() != 0.0).colwise().any().count());
+        if (auto why = check_described(described, static_cast<std::size_t>(f->Num()), which, feature_radius_); !why.empty())
+          return failed_result(T_guess, name_ + ": " + why);
+      }
       o3r::RegistrationResult r;
       {
         const std::lock_guard<std::mutex> lock(random_engine_mutex());

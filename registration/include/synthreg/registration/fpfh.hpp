@@ -79,6 +79,14 @@ struct FeaturePair {
 [[nodiscard]] std::string prepare_feature_pair(const Cloud& source, const Cloud& target,
                                                const FeatureCloudOptions& cloud_options,
                                                const FpfhOptions& feature_options, int threads, FeaturePair& out);
+/// prepare_feature_pair's cloud half (the checks and the downsampled clouds, no descriptors), for
+/// a method with its own features (the Open3D peers). Returns why the pair cannot be matched.
+[[nodiscard]] std::string prepare_feature_clouds(const Cloud& source, const Cloud& target,
+                                                 const FeatureCloudOptions& cloud_options, int threads, Cloud& source_out,
+                                                 Cloud& target_out);
+/// prepare_feature_pair's descriptor check: "" if at least 3 of a cloud's `total` points have a
+/// descriptor (neighbours within `radius`), else why not (`which`: "source" or "target").
+[[nodiscard]] std::string check_described(std::size_t described, std::size_t total, const char* which, double radius);
 
 /// Feature correspondences (source index, target index): each source point's nearest target
 /// descriptor (L2, exact; ties to the lower index), and with `mutual` only the pairs that are
