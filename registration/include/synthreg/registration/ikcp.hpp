@@ -19,7 +19,7 @@ struct IkcpOptions {
   bool anneal = true;                    ///< add the EM misalignment variance σ_m² I to S_ij
   double anneal_rate = 0.7;              ///< σ_m ≥ σ_0·rate^iteration (deterministic annealing floor); 0 = EM only
   double max_correspondence_distance = 0.1;  ///< m; the gate's floor: max(this, τ σ_m), see docs/ikcp.md step 1
-  double max_gate = 1.0;                 ///< m; the annealed gate's ceiling (capture range)
+  double max_gate = 0.3;                 ///< m; the annealed gate's ceiling (capture range; docs/ikcp.md step 1)
   /// Over-relaxation of the EM iteration (docs/ikcp.md step 5); 0 = plain Gauss–Newton steps.
   double overrelax_max = 10.0;
   int max_iterations = 120;  // annealing from a 10° start; plain EM (overrelax_max=0) creeps and needs them all
