@@ -2,10 +2,9 @@
 // exact depth back-projected here with the dataset's intrinsics), from perturbations of 10° /
 // 0.2 m about the target's centroid: a coarse stage (max_correspondence_distance 0.3 m) then a
 // fine stage (0.03 m) must land within RRE < 0.05° and RTE < 1 mm of T_gt = inv(T_w,target)·T_w,source.
-// Known limits, measured and printed but not asserted against the acceptance bound (see
-// docs/registration.md): icp_p2p and color6d_icp stall in the room's sliding planar directions
-// (≈ 0.04° / 16–18 cm); color_icp's photometric term (σ = 0.968, as Open3D) drives it away from a
-// 10° start on the room's textures (with lambda_geometric=1 it converges like icp_p2l).
+// icp_p2p, color6d_icp and color_icp are not run here: they do not meet the bound on this pair
+// (known limits, docs/registration.md "Tests"), so running them asserted nothing and cost most of
+// the file's time; test_reg_room_convergence covers every method.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -88,30 +87,22 @@ TEST_P(RegViewPair, CoarseThenFineReachesTheTruth) {
       coarse[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
       fine[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
     }
-    const bool known_limit = method == "icp_p2p" || method == "color6d_icp" || method == "color_icp";
     for (const MethodParams& stage : {coarse, fine}) {
       const RegistrationResult r = make_registration(method, stage)->align(*source_, *target_, T);
-      if (known_limit && r.status != "ok") {
-        std::printf("[ measured ] %s: failed (%s)\n", method.c_str(), r.reason.c_str());
-        break;
-      }
       ASSERT_EQ(r.status, "ok") << method << ": " << r.reason;
       T = r.T_target_source;
       const auto [e_r, e_t] = pose_error(T, T_gt_);
       std::printf("[ stage    ] %s: %d iterations, RRE %.4f deg, RTE %.2f mm\n", method.c_str(), r.iterations, e_r, 1e3 * e_t);
     }
     const auto [rre, rte] = pose_error(T, T_gt_);
-    if (!known_limit) {
-      EXPECT_LT(rre, 0.05) << method;
-      EXPECT_LT(rte, 1e-3) << method;
-    }
+    EXPECT_LT(rre, 0.05) << method;
+    EXPECT_LT(rte, 1e-3) << method;
     std::printf("[ measured ] %s: RRE %.5f deg, RTE %.4f mm\n", method.c_str(), rre, 1e3 * rte);
   }
 }
 
 INSTANTIATE_TEST_SUITE_P(Reg, RegViewPair,
-                         ::testing::Values("icp_p2p", "icp_p2l", "gicp", "color_icp", "color6d_icp", "color6d_gicp",
-                                           "multiscale_icp"));
+                         ::testing::Values("icp_p2l", "gicp", "color6d_gicp", "multiscale_icp"));
 
 }  // namespace
 }  // namespace synthreg::reg
