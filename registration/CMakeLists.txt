@@ -42,6 +42,58 @@ else()
   target_compile_definitions(synthreg_registration PRIVATE SYNTHREG_WITH_OPEN3D=0)
   message(STATUS "synthreg: no Open3D C++ package: the open3d_* methods report 'not built'")
 endif()
+
+# Peer backend: PCL's registration (libpcl-dev 1.13: GICP, GICP6D, NDT) as the pcl_* methods
+# (registration/peers/pcl_backend.cpp, docs/registration.md "Peer backends"). AUTO: built when PCL
+# is found (re-checked at every configure); ON: required; OFF: never.
+set(SYNTHREG_PCL AUTO CACHE STRING "Build the pcl_* regrun methods: AUTO, ON or OFF (needs libpcl-dev)")
+set_property(CACHE SYNTHREG_PCL PROPERTY STRINGS AUTO ON OFF)
+set(SYNTHREG_WITH_PCL OFF)
+if(NOT SYNTHREG_PCL STREQUAL "OFF")
+  # Only the components the backend uses. PCL's config reaches VTK through registration ->
+  # features -> 2d, whose VTK dependency is optional; Debian 12's VTK config then wants
+  # find_package(MPI) with C enabled first, and would put ~40 VTK libraries into our link for
+  # headers we never include. So VTK is not looked for (this folder's scope only; PCL adds
+  # DISABLE_VTK to its targets' definitions, which none of the headers we use reads).
+  # GLOBAL: the tests and tools link synthreg_registration (static, so its private
+  # dependencies travel with it) from other folders.
+  set(CMAKE_DISABLE_FIND_PACKAGE_VTK ON)
+  if(SYNTHREG_PCL STREQUAL "ON")
+    find_package(PCL 1.13 REQUIRED QUIET COMPONENTS common kdtree search registration GLOBAL)
+  else()
+    find_package(PCL 1.13 QUIET COMPONENTS common kdtree search registration GLOBAL)
+  endif()
+  # gicp6d.h compiles KdTreeFLANN's implementation into our object, and FLANN's headers call LZ4
+  # (index serialisation) directly: FLANN and LZ4 go on our link line, which PCL's targets omit.
+  find_library(SYNTHREG_LZ4_LIBRARY lz4)
+  if(PCL_FOUND AND TARGET pcl_registration AND TARGET FLANN::FLANN AND SYNTHREG_LZ4_LIBRARY)
+    set(SYNTHREG_WITH_PCL ON)
+  elseif(SYNTHREG_PCL STREQUAL "ON")
+    message(FATAL_ERROR "SYNTHREG_PCL=ON: need PCL >= 1.13 with common, kdtree, search and registration, FLANN and LZ4")
+  endif()
+endif()
+set(SYNTHREG_WITH_PCL ${SYNTHREG_WITH_PCL} PARENT_SCOPE)
+if(SYNTHREG_WITH_PCL)
+  # The one source that includes PCL is its own object library, so PCL's include directories and
+  # definitions reach only it (never the rest of synthreg_registration), and its objects go into
+  # synthreg_registration as any other source.
+  add_library(synthreg_pcl_backend OBJECT ${CMAKE_CURRENT_SOURCE_DIR}/peers/pcl_backend.cpp)
+  target_include_directories(synthreg_pcl_backend PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(synthreg_pcl_backend PRIVATE synthreg_core pcl_common pcl_kdtree pcl_search pcl_registration FLANN::FLANN)
+  target_compile_definitions(synthreg_pcl_backend PRIVATE SYNTHREG_WITH_PCL=1)
+  synthreg_warnings(synthreg_pcl_backend)
+  # GCC 12 at -O3 reports these inside Eigen / PCL code inlined from NDT's and GICP's .hpp files
+  # (JacobiSVD members, an SSE load of a Vector3f); none points at our code.
+  target_compile_options(synthreg_pcl_backend PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized -Wno-array-bounds>)
+  target_sources(synthreg_registration PRIVATE $<TARGET_OBJECTS:synthreg_pcl_backend>)
+  target_link_libraries(synthreg_registration PRIVATE pcl_common pcl_kdtree pcl_search pcl_registration FLANN::FLANN
+                                                      ${SYNTHREG_LZ4_LIBRARY})
+  target_compile_definitions(synthreg_registration PRIVATE SYNTHREG_WITH_PCL=1)
+  message(STATUS "synthreg: PCL ${PCL_VERSION} peer backend (pcl_* methods)")
+else()
+  target_compile_definitions(synthreg_registration PRIVATE SYNTHREG_WITH_PCL=0)
+  message(STATUS "synthreg: no PCL package: the pcl_* methods report 'not built'")
+endif()
 install(TARGETS synthreg_registration EXPORT synthregTargets)
 install(DIRECTORY include/synthreg DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 

@@ -80,6 +80,16 @@ std::unique_ptr<Registration> make_registration(const std::string& name, const M
                                          "was configured; scripts/install-deps installs it)");
 #endif
   }
+  const auto& pcl_peers = pcl_method_names();
+  if (std::find(pcl_peers.begin(), pcl_peers.end(), name) != pcl_peers.end()) {
+#if SYNTHREG_WITH_PCL
+    return make_pcl(name, params);
+#else
+    return std::make_unique<UnbuiltPeer>(name, params,
+                                         "the PCL backend was not built (libpcl-dev was not found when SynthReg "
+                                         "was configured; scripts/install-deps installs it)");
+#endif
+  }
   std::string known;
   for (const std::string& n : registration_names()) known += (known.empty() ? "" : ", ") + n;
   throw Error("unknown registration method '" + name + "' (known: " + known + ", and GLOBAL+LOCAL such as ransac+icp_p2l, fgr+icp_p2l)");
@@ -88,6 +98,11 @@ std::unique_ptr<Registration> make_registration(const std::string& name, const M
 const std::vector<std::string>& open3d_method_names() {
   static const std::vector<std::string> names = {"open3d_icp_p2p",   "open3d_icp_p2l", "open3d_gicp",
                                                  "open3d_color_icp", "open3d_ransac",  "open3d_fgr"};
+  return names;
+}
+
+const std::vector<std::string>& pcl_method_names() {
+  static const std::vector<std::string> names = {"pcl_gicp", "pcl_gicp6d", "pcl_ndt"};
   return names;
 }
 
@@ -103,6 +118,9 @@ std::vector<std::string> registration_names() {
 #endif
 #if SYNTHREG_WITH_OPEN3D
   for (const std::string& n : open3d_method_names()) names.push_back(n);
+#endif
+#if SYNTHREG_WITH_PCL
+  for (const std::string& n : pcl_method_names()) names.push_back(n);
 #endif
   return names;
 }
