@@ -5,9 +5,14 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "synthreg/pose_io.hpp"
 #include "test_support.hpp"
@@ -98,4 +103,77 @@ TEST_F(Open3dInterop, CheckFailsWhenTrajectoryLogHoldsWorldToCamera) {
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("trajectory.log disagrees with dataset.json"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("FAILED"), std::string::npos) << r.out;
+}
+
+// docs/outside_methods.md's worked example: examples/outside_method.py runs an outside method
+// (Open3D's Python FPFH + RANSAC, standing in for DGR / FMR) on a dataset's problems and writes
+// estimates.csv + method.json, and the same transforms as a 3DMatch .log; regeval scores both.
+// On the ideal room with overlap >= 0.5 the global method must solve (10° / 0.6 m) at least 7 of
+// the 8 problems through the estimates.csv form — a transposed or inverted conversion would
+// fail them all — and the .log form must give the very same errors, problem by problem.
+namespace {
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out(1);
+  for (const char c : line) {
+    if (c == ',')
+      out.emplace_back();
+    else
+      out.back().push_back(c);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_F(Open3dInterop, OutsideMethodExampleIsScoredByRegevalInBothForms) {
+  const fs::path ds = dir_->path() / "outside_ds", results = dir_->path() / "outside_results";
+  const std::string gen = std::string(SYNTHREG_SYNTHGEN) + " " + kRoom.string() +
+                          " --views 8 --width 160 --height 120 --sensor ideal --protocol thesis --min-overlap 0.5"
+                          " --perturbations 1 --seed 5 -q -o " + ds.string();
+  Outcome r = run(gen, dir_->path() / "outside_gen.txt");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const fs::path example = fs::path(SYNTHREG_SOURCE_DIR) / "examples" / "outside_method.py";
+  r = run(kPython + " " + example.string() + " " + ds.string() + " " + results.string() + " --log",
+          dir_->path() / "outside_run.txt");
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = run(std::string(SYNTHREG_REGEVAL) + " " + results.string() + " -q -o " + (dir_->path() / "outside_report").string(),
+          dir_->path() / "outside_eval.txt");
+  ASSERT_EQ(r.code, 0) << r.out;
+
+  std::ifstream in(dir_->path() / "outside_report" / "per_problem.csv");
+  std::string line;
+  std::vector<std::string> header;
+  std::map<std::string, std::map<std::string, std::vector<std::string>>> rows;  // method -> id -> row
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (header.empty()) {
+      header = split_csv(line);
+      continue;
+    }
+    const auto row = split_csv(line);
+    rows[row[0]][row[4]] = row;
+  }
+  auto col = [&](const std::string& name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    EXPECT_NE(it, header.end()) << name;
+    return static_cast<std::size_t>(it - header.begin());
+  };
+  const std::size_t status = col("status"), format = col("format"), rre = col("rre_deg"), rte = col("rte_m"),
+                    success = col("success");
+  ASSERT_EQ(rows["outside_ransac"].size(), 8u);
+  ASSERT_EQ(rows["outside_ransac_log"].size(), 8u);
+  int solved = 0;
+  for (const auto& [id, row] : rows["outside_ransac"]) {
+    EXPECT_EQ(row[status], "ok") << id;
+    EXPECT_EQ(row[format], "estimates.csv") << id;
+    solved += row[success] == "1";
+    const auto& log_row = rows["outside_ransac_log"][id];
+    EXPECT_EQ(log_row[format], "3dmatch_log") << id;
+    EXPECT_NEAR(std::stod(log_row[rre]), std::stod(row[rre]), 1e-9) << id;
+    EXPECT_NEAR(std::stod(log_row[rte]), std::stod(row[rte]), 1e-12) << id;
+    std::printf("[ measured ] problem %s: RRE %.3f deg, RTE %.1f mm\n", id.c_str(), std::stod(row[rre]),
+                1e3 * std::stod(row[rte]));
+  }
+  EXPECT_GE(solved, 7);
 }
