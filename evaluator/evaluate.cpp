@@ -5,10 +5,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <iterator>
+#include <map>
 #include <cmath>
 #include <memory>
 #include <optional>
 #include <set>
+#include <utility>
 
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
@@ -511,6 +514,56 @@ Evaluation evaluate(const EvalOptions& options) {
   }
   ev.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return ev;
+}
+
+Evaluation evaluate_folders(const EvalOptions& options, const std::vector<fs::path>& results) {
+  if (results.empty()) throw Error("no results folder given");
+  if (results.size() == 1) {
+    EvalOptions one = options;
+    one.results = results.front();
+    return evaluate(one);
+  }
+  Evaluation all;
+  all.options = options;
+  all.options.results = results.front();
+  std::map<std::pair<std::string, std::string>, fs::path> scored;  // (method, dataset) -> folder
+  auto append = [](auto& to, auto& from) { to.insert(to.end(), std::make_move_iterator(from.begin()), std::make_move_iterator(from.end())); };
+  for (const fs::path& folder : results) {
+    EvalOptions one = options;
+    one.results = folder;
+    Evaluation ev;
+    try {
+      ev = evaluate(one);
+    } catch (const Interrupted&) {
+      throw;
+    } catch (const Error& e) {
+      throw Error(folder.string() + ": " + e.what());
+    }
+    for (DatasetRecord& d : ev.datasets) {
+      const auto same_name = std::find_if(all.datasets.begin(), all.datasets.end(), [&](const DatasetRecord& o) { return o.name == d.name; });
+      if (same_name == all.datasets.end()) {
+        all.datasets.push_back(std::move(d));
+      } else if (same_name->sha256 != d.sha256) {
+        throw Error(folder.string() + ": its dataset " + d.root.string() + " and " + same_name->root.string() +
+                    " are different datasets with the same folder name '" + d.name + "' (the report's column label): rename one");
+      }
+    }
+    for (const MethodRecord& m : ev.methods) {
+      if (!m.scored) continue;
+      const auto [it, fresh] = scored.emplace(std::make_pair(m.name, m.dataset), m.folder);
+      if (!fresh)
+        throw Error(m.folder.string() + ": method '" + m.name + "' on dataset '" + m.dataset + "' is also in " + it->second.string() +
+                    " (shards of one run: join them with `regeval merge` first)");
+    }
+    append(all.rows, ev.rows);
+    append(all.issues, ev.issues);
+    append(all.trajectories, ev.trajectories);
+    append(all.recon, ev.recon);
+    append(all.depth, ev.depth);
+    append(all.methods, ev.methods);
+    all.seconds += ev.seconds;
+  }
+  return all;
 }
 
 }  // namespace synthreg::eval

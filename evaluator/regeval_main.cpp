@@ -9,14 +9,60 @@
 #include "synthreg/interrupt.hpp"
 #include "synthreg/eval/evaluate.hpp"
 #include "synthreg/eval/report.hpp"
+#include "synthreg/eval/results_merge.hpp"
 #include "synthreg/eval/summary.hpp"
+
+namespace {
+
+// regeval merge SHARD_RESULTS... -o RESULTS
+int merge_main(int argc, char** argv) {
+  CLI::App app{"regeval merge: join the results folders of `regrun --shard I/N` runs into one results folder, as one unsharded\n"
+               "regrun writes it (rows in problem order; byte-identical but for runtime_s). Then score it: regeval RESULTS.", "regeval merge"};
+  app.get_formatter()->column_width(40);
+  app.footer("Refused (exit 1, nothing written): a folder without shard results, shards of other settings or shard counts, a\n"
+             "shard given twice, a missing shard. Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted.");
+  std::vector<std::string> shards;
+  std::string output;
+  synthreg::eval::MergeResultsOptions opt;
+  bool quiet = false;
+  app.add_option("shards", shards, "The N shard results folders (any order)")->required();
+  app.add_option("-o,--output", output, "Merged results folder (<output>/<method>/)")->required();
+  app.add_flag("--overwrite", opt.overwrite, "Replace existing method folders in the output");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "regeval merge: " << e.what() << "\n" << app.help() << std::flush;
+    return 2;
+  }
+  try {
+    opt.output = output;
+    const std::vector<std::filesystem::path> dirs(shards.begin(), shards.end());
+    const std::vector<std::string> methods = synthreg::eval::merge_shard_results(dirs, opt);
+    if (!quiet)
+      for (const std::string& m : methods) std::printf("%s: %zu shards -> %s\n", m.c_str(), dirs.size(), (opt.output / m).c_str());
+    return 0;
+  } catch (const synthreg::Interrupted& e) {
+    std::fprintf(stderr, "regeval: %s: nothing merged\n", e.what().c_str());
+    return e.exit_code();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "regeval: error: merge: %s\n", e.what());
+    return 1;
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   synthreg::install_interrupt_handlers();
+  if (argc > 1 && std::string(argv[1]) == "merge") return merge_main(argc - 1, argv + 1);
   CLI::App app{"regeval: score registration / depth-refinement results against a synthgen dataset's exact ground truth.\n"
                "Reads results/<method>/ (estimates.csv, 3DMatch .log, Fontana *_result.txt, iterations.csv, trajectory.txt|.log,\n"
                "trajectory_kitti.txt, fused.ply, depth/NNNNNN.png|exr, method.json) and writes results/report/ (per_problem.csv,\n"
                "summary.csv, summary.json, summary.md, report.html; trajectory.csv, recon.csv, depth.csv when present). Prints the Markdown summary.\n"
+               "Results of regrun --shard runs: join them first with `regeval merge SHARD_RESULTS... -o RESULTS` (docs/cluster.md).\n"
                "Metric definitions: docs/evaluation.md."};
   app.set_version_flag("--version", std::string("regeval ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(40);
@@ -26,9 +72,12 @@ int main(int argc, char** argv) {
 
   synthreg::eval::EvalOptions opt;
   synthreg::eval::SummaryOptions sopt;
-  std::string results, output, alignment = "umeyama", failed_as = "nan";
+  std::vector<std::string> results;
+  std::string output, alignment = "umeyama", failed_as = "nan";
   bool quiet = false, no_report = false;
-  app.add_option("results", results, "Results folder holding one sub-folder per method")->required();
+  app.add_option("results", results,
+                 "Results folder holding one sub-folder per method; several (e.g. one per dataset) are scored as one, a column per dataset")
+      ->required();
   app.add_option("--dataset", opt.dataset, "Dataset folder (default: each method's method.json names it)");
   app.add_option("--method", opt.methods, "Score only these method folders (repeatable; a missing one is reported)");
   app.add_option("-o,--output", output, "Report folder (default: <results>/report), written atomically");
@@ -75,16 +124,20 @@ int main(int argc, char** argv) {
     std::cerr << "regeval: thresholds and bin widths must be positive, --repair-limit >= --ortho-tolerance, --depth-max > --depth-min\n";
     return 2;
   }
-  opt.results = results;
+  if (results.size() > 1 && (output.empty() || !opt.dataset.empty())) {
+    std::cerr << "regeval: several results folders need -o REPORT_DIR and no --dataset (each method.json names its dataset)\n";
+    return 2;
+  }
   opt.alignment = alignment == "anchor" ? synthreg::eval::Alignment::anchor : synthreg::eval::Alignment::umeyama_se3;
   opt.failed_as_initial = failed_as == "initial";
 
   try {
-    const synthreg::eval::Evaluation ev = synthreg::eval::evaluate(opt);
+    std::vector<std::filesystem::path> folders(results.begin(), results.end());
+    const synthreg::eval::Evaluation ev = synthreg::eval::evaluate_folders(opt, folders);
     synthreg::check_interrupted();
     const std::vector<synthreg::eval::GroupSummary> summaries = synthreg::eval::summarise(ev, sopt);
     synthreg::check_interrupted();
-    const std::filesystem::path out = output.empty() ? std::filesystem::path(results) / "report" : std::filesystem::path(output);
+    const std::filesystem::path out = output.empty() ? std::filesystem::path(results.front()) / "report" : std::filesystem::path(output);
     if (!no_report) synthreg::eval::write_report(ev, summaries, out);
     if (!quiet) {
       for (const auto& i : ev.issues) std::fprintf(stderr, "regeval: warning: %s: %s: %s\n", i.method.c_str(), i.file.c_str(), i.message.c_str());

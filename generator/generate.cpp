@@ -2,12 +2,13 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 
@@ -15,12 +16,16 @@
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/generator/overlap.hpp"
+#include "synthreg/generator/shard.hpp"
 #include "synthreg/image_io.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/noise/lidar.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/scan_ply.hpp"
 #include "synthreg/sha256.hpp"
+#include "synthreg/shard.hpp"
+
+#include "dataset_writer.hpp"
 
 #ifndef SYNTHREG_VERSION
 #define SYNTHREG_VERSION "unknown"
@@ -35,19 +40,44 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-// A hidden sibling of `target` for temporary or old copies. (Built with append: GCC 12 warns
-// falsely, -Wrestrict, on chained `"." + string + ...`.)
-fs::path sibling(const fs::path& target, const char* tag) {
-  std::string name = ".";
-  name.append(target.filename().string()).append(tag).append(std::to_string(::getpid()));
-  return target.parent_path() / name;
+using detail::FolderGuard;
+using detail::sibling;
+using detail::view_file;
+using detail::view_name;
+
+// Exact scan points of a shard, raw float32 (kShardExactFolder): what the merge's overlap pass reads.
+void write_exact_points(const fs::path& path, const std::vector<Vec3f>& points) {
+  std::string bytes(points.size() * 3 * sizeof(float), '\0');
+  for (std::size_t i = 0; i < points.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const float v = points[i][c];
+      std::memcpy(&bytes[(3 * i + static_cast<std::size_t>(c)) * sizeof(float)], &v, sizeof(float));
+    }
+  check_interrupted();
+  write_file_checked(path, bytes);
 }
 
-std::string view_name(std::size_t i) {
-  std::ostringstream s;
-  s << std::setw(6) << std::setfill('0') << i;
-  return s.str();
+// --problems-from as read once at the start: the bytes that were checked are the bytes a shard carries.
+std::string read_problems_from(const fs::path& from) {
+  std::ifstream in(from, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (!in || in.bad()) throw Error(from.string() + ": cannot read");
+  return bytes.str();
 }
+
+// The problem list travels with every shard, so merge needs no file outside the shards.
+void copy_problems_from(const std::string& bytes, const fs::path& dir, ShardManifest& shard) {
+  check_interrupted();
+  write_file_checked(dir / kShardProblemsFile, bytes);
+  shard.problems_from_sha256 = sha256_text(bytes);
+}
+
+struct ScanStats {
+  std::size_t points = 0, beams = 0;
+  double range_min = 0.0, range_max = 0.0;
+  Vec3d centroid_sensor = Vec3d::Zero();
+};
 
 // Every file written is also a safe point for an interruption (SIGINT / SIGTERM).
 void write_text(const fs::path& path, const std::string& text) {
@@ -88,14 +118,13 @@ ViewStats view_stats(const CapturedView& v) {
 // One view's image and cloud files. Pure function of the view: safe to run views in parallel.
 void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntrinsics& k, const CapturedView& v) {
   check_interrupted();
-  const std::string name = view_name(index);
   const int w = k.width, h = k.height;
   const std::size_t n = k.pixel_count();
 
   std::vector<std::uint8_t> rgb(3 * n);
   for (std::size_t i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) rgb[3 * i + static_cast<std::size_t>(c)] = linear_to_srgb8(v.measured.color[i][c]);
-  write_png_u8(dir / "rgb" / (name + ".png"), w, h, 3, rgb);
+  write_png_u8(dir / view_file("rgb", index), w, h, 3, rgb);
 
   std::vector<std::uint16_t> depth_mm(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -103,16 +132,16 @@ void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntri
     const double mm = std::round(double(v.measured.depth[i]) * kDepthPngScale);
     depth_mm[i] = (mm >= 1.0 && mm <= 65535.0) ? static_cast<std::uint16_t>(mm) : 0;  // beyond 65.535 m: no measurement
   }
-  write_png_u16(dir / "depth" / (name + ".png"), w, h, 1, depth_mm);
+  write_png_u16(dir / view_file("depth", index), w, h, 1, depth_mm);
 
-  write_exr(dir / "gt" / "depth" / (name + ".exr"), w, h, {"Y"}, v.exact.depth);
-  write_exr(dir / "gt" / "range" / (name + ".exr"), w, h, {"Y"}, v.exact.range);
+  write_exr(dir / view_file("gt_depth", index), w, h, {"Y"}, v.exact.depth);
+  write_exr(dir / view_file("gt_range", index), w, h, {"Y"}, v.exact.range);
   std::vector<float> normals(3 * n);
   for (std::size_t i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) normals[3 * i + static_cast<std::size_t>(c)] = v.exact.normal[i][c];
-  write_exr(dir / "gt" / "normal" / (name + ".exr"), w, h, {"R", "G", "B"}, normals);
-  write_png_u16(dir / "gt" / "instance" / (name + ".png"), w, h, 1, v.exact.instance);
-  write_ply(dir / "cloud" / (name + ".ply"), measurement_cloud(k, v));
+  write_exr(dir / view_file("gt_normal", index), w, h, {"R", "G", "B"}, normals);
+  write_png_u16(dir / view_file("gt_instance", index), w, h, 1, v.exact.instance);
+  write_ply(dir / view_file("cloud", index), measurement_cloud(k, v));
 }
 
 std::string pose_row(const Mat4d& T) {
@@ -122,42 +151,7 @@ std::string pose_row(const Mat4d& T) {
   return s;
 }
 
-// Removes a folder on scope exit unless released: nothing half-written survives an error.
-class FolderGuard {
- public:
-  explicit FolderGuard(fs::path p) : path_(std::move(p)) {}
-  ~FolderGuard() {
-    if (!path_.empty()) {
-      std::error_code ec;
-      fs::remove_all(path_, ec);
-    }
-  }
-  FolderGuard(const FolderGuard&) = delete;
-  FolderGuard& operator=(const FolderGuard&) = delete;
-  void release() { path_.clear(); }
-
- private:
-  fs::path path_;
-};
-
-// The old dataset (with --overwrite) is only removed once the new one is complete.
-void move_into_place(const fs::path& tmp, const fs::path& target) {
-  std::error_code ec;
-  if (fs::exists(target, ec)) {
-    const fs::path old = sibling(target, ".old-");
-    fs::rename(target, old, ec);
-    if (ec) throw Error(target.string() + ": cannot replace existing folder: " + ec.message());
-    fs::rename(tmp, target, ec);
-    if (ec) {
-      fs::rename(old, target);
-      throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
-    }
-    fs::remove_all(old, ec);
-  } else {
-    fs::rename(tmp, target, ec);
-    if (ec) throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
-  }
-}
+using detail::move_into_place;
 
 nlohmann::json intrinsics_json(const PinholeIntrinsics& k) {
   return {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
@@ -265,7 +259,8 @@ namespace {
 // instead of the image folders; poses are T_world_sensor; overlap by nearest exact points.
 GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, const fs::path& scene_path,
                                const std::string& scene_sha, const RayCaster& caster, std::vector<Problem> problems,
-                               const fs::path& target, GenerateSummary summary, Clock::time_point t_start) {
+                               const std::string& problems_from_bytes, const fs::path& target, GenerateSummary summary,
+                               Clock::time_point t_start) {
   if (!is_scan_model(opt.sensor))
     throw Error("--cross-sensor needs a scan --sensor (" + std::string("vlp16, hdl64, tls") + "), not '" + opt.sensor + "'");
   const bool cross = !opt.cross_sensor.empty();
@@ -292,6 +287,10 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   const std::size_t stations = rig.T_world_camera.size();
   const std::size_t per_sensor = cross ? stations / 2 : stations;
   const std::size_t n_views = cross ? 2 * per_sensor : stations;
+  const bool sharded = opt.shard_count > 0;
+  std::vector<std::size_t> mine;  // the views this run scans: all, or a shard's (docs/cluster.md)
+  for (std::size_t i = 0; i < n_views; ++i)
+    if (!sharded || i % static_cast<std::size_t>(opt.shard_count) == static_cast<std::size_t>(opt.shard_index)) mine.push_back(i);
   // View i: which model, which station. Cross: 0..n-1 the --sensor at even stations, n..2n-1
   // the --cross-sensor at odd ones, so the two sensors never share a station.
   std::vector<const ScanModel*> model_of(n_views);
@@ -319,16 +318,14 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   FolderGuard guard(tmp);
   fs::create_directories(tmp / "scan", ec);
   if (ec) throw Error((tmp / "scan").string() + ": cannot create folder: " + ec.message());
+  if (sharded) fs::create_directories(tmp / kShardExactFolder, ec);
+  if (ec) throw Error((tmp / kShardExactFolder).string() + ": cannot create folder: " + ec.message());
 
   // Scans one after another, each parallel over its beams; only exact world points are kept.
-  struct ScanStats {
-    std::size_t points = 0, beams = 0;
-    double range_min = 0.0, range_max = 0.0;
-    Vec3d centroid_sensor = Vec3d::Zero();
-  };
   std::vector<std::vector<Vec3f>> exact_world(n_views);
   std::vector<ScanStats> stats(n_views);
-  for (std::size_t i = 0; i < n_views; ++i) {
+  for (std::size_t done = 0; done < mine.size(); ++done) {
+    const std::size_t i = mine[done];
     check_interrupted();
     auto t0 = Clock::now();
     const ScanModel& model = *model_of[i];
@@ -337,7 +334,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
                              : model.scan(caster, T_world_sensor[i], opt.seed, view);
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
-    write_scan_ply(tmp / "scan" / (view_name(i) + ".ply"), scan,
+    write_scan_ply(tmp / view_file("scan", i), scan,
                    {"synthreg scan view " + std::to_string(i) + ", sensor " + model.name(),
                     "frame: sensor, x forward, y left, z up; pose T_world_sensor in groundtruth.txt",
                     "azimuth radians counter-clockwise from +x; time seconds since scan start; ranges metres"});
@@ -362,19 +359,295 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
     st.range_min = st.points ? lo : 0.0;
     st.range_max = hi;
     st.centroid_sensor = st.points ? Vec3d(sum / double(st.points)) : Vec3d::Zero();
+    if (sharded) write_exact_points(tmp / view_file("exact_points", i), exact_world[i]);
     summary.seconds_write += seconds_since(t0);
-    if (opt.progress) opt.progress(static_cast<int>(i + 1), static_cast<int>(n_views));
+    if (opt.progress) opt.progress(static_cast<int>(done + 1), static_cast<int>(mine.size()));
   }
 
-  // Overlap of every ordered pair (ScanOverlapTarget::covers), parallel over pairs.
   auto t0 = Clock::now();
-  tbb::task_arena arena(opt.threads > 0 ? opt.threads : int{tbb::task_arena::automatic});
+  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
+  manifest["output"] = "scan";
+  manifest["sensor"] = {{"model", primary->name()}, {"parameters", primary->parameters()}};
+  if (cross)
+    manifest["cross_sensor"] = {{"model", secondary->name()},
+                                {"parameters", secondary->parameters()},
+                                {"views", {per_sensor, n_views - 1}},
+                                {"problems", "only between views of different sensors"}};
+  manifest["platform"] = {{"speed_m_s", opt.platform_speed},
+                          {"motion", moving ? "T_world_sensor at firing time t = interpolate_pose(T_world_sensor, T_world_sensor_end, "
+                                              "t / scan_seconds): slerp + linear; points in the sensor frame at their firing time"
+                                            : "static"}};
+  manifest["seed"] = opt.seed;
+  nlohmann::json rig_json = rig.description;
+  rig_json["stations"] = "levelled rig camera poses: origin kept, sensor z = world +Y, sensor x = camera view direction projected";
+  if (cross) rig_json["station_assignment"] = "view i < n: station 2i (--sensor); view n + i: station 2i + 1 (--cross-sensor)";
+  manifest["rig"] = rig_json;
+  manifest["scan_ply"] = {{"format", "binary_little_endian"},
+                          {"properties", {"x", "y", "z", "intensity", "ring", "azimuth", "time", "range_gt", "range", "instance"}},
+                          {"types", {"float", "float", "float", "float", "ushort", "float", "float", "float", "float", "ushort"}},
+                          {"exact_point", "(x, y, z) * range_gt / range"}};
+  manifest["conventions"] = {{"pose", "sensor-to-world T_world_sensor; sensor frame x forward, y left, z up (Velodyne)"},
+                             {"azimuth", "radians in [0, 2pi), atan2(y, x), counter-clockwise from +x"},
+                             {"time", "seconds since the start of the scan (beam firing time)"},
+                             {"world", "scene file frame; glTF +Y up"},
+                             {"units", "metres"}};
+  nlohmann::json views = nlohmann::json::array();
+  std::size_t points = 0, beams = 0;
+  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (const std::size_t i : mine) {
+    const ScanStats& st = stats[i];
+    points += st.points;
+    beams += st.beams;
+    if (st.points) {
+      lo = std::min(lo, st.range_min);
+      hi = std::max(hi, st.range_max);
+    }
+    std::vector<double> pose;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) pose.push_back(T_world_sensor[i](r, c));
+    std::vector<double> pose_end;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) pose_end.push_back(T_world_sensor_end[i](r, c));
+    views.push_back({{"index", i},
+                     {"sensor", model_of[i]->name()},
+                     {"scan", view_file("scan", i)},
+                     {"T_world_sensor", pose},
+                     {"T_world_sensor_end", pose_end},
+                     {"points", st.points},
+                     {"beams", st.beams},
+                     {"return_fraction", st.beams ? double(st.points) / double(st.beams) : 0.0},
+                     {"range_min", st.range_min},
+                     {"range_max", st.range_max}});
+  }
+
+  if (sharded) {
+    ShardManifest shard;
+    shard.index = static_cast<std::size_t>(opt.shard_index);
+    shard.count = static_cast<std::size_t>(opt.shard_count);
+    shard.dataset_views = n_views;
+    shard.manifest = std::move(manifest);
+    shard.problem_spec = detail::problem_spec_to_json(opt.problems);
+    shard.views = std::move(views);
+    shard.scan = {{"per_sensor", cross ? per_sensor : 0}, {"views", nlohmann::json::array()}};
+    for (const std::size_t i : mine)
+      shard.scan["views"].push_back({{"index", i},
+                                     {"exact_points", view_file("exact_points", i)},
+                                     {"angular_spacing", model_of[i]->angular_spacing()},
+                                     {"centroid_sensor", {stats[i].centroid_sensor.x(), stats[i].centroid_sensor.y(), stats[i].centroid_sensor.z()}}});
+    if (!opt.problems.from.empty()) copy_problems_from(problems_from_bytes, tmp, shard);
+    write_shard_manifest(tmp, shard);
+  } else {
+    detail::ScanDatasetParts parts;
+    parts.T_world_sensor = T_world_sensor;
+    parts.exact_world = std::move(exact_world);
+    for (std::size_t i = 0; i < n_views; ++i) {
+      parts.angular_spacing.push_back(model_of[i]->angular_spacing());
+      parts.centroid_sensor.push_back(stats[i].centroid_sensor);
+    }
+    parts.per_sensor = cross ? per_sensor : 0;
+    parts.problems = opt.problems;
+    parts.problems_from = std::move(problems);
+    parts.seed = opt.seed;
+    parts.manifest = std::move(manifest);
+    parts.views = std::move(views);
+    summary.problems = detail::write_scan_dataset_tail(tmp, std::move(parts), opt.threads);
+  }
+  summary.seconds_write += seconds_since(t0);
+
+  check_interrupted();  // the last safe point: after the rename the dataset is complete
+  move_into_place(tmp, target);
+  guard.release();
+  summary.output = target;
+  summary.views = static_cast<int>(mine.size());
+  summary.shard = sharded;
+  summary.scan = true;
+  summary.scan_points = points;
+  summary.scan_return_fraction = beams ? double(points) / double(beams) : 0.0;
+  summary.mean_valid_fraction = summary.scan_return_fraction;
+  summary.min_depth = std::isfinite(lo) ? lo : 0.0;
+  summary.max_depth = hi;
+  summary.seconds_total = seconds_since(t_start);
+  return summary;
+}
+
+}  // namespace
+
+
+namespace detail {
+
+void move_into_place(const fs::path& tmp, const fs::path& target) {
+  std::error_code ec;
+  if (fs::exists(target, ec)) {
+    const fs::path old = sibling(target, ".old-");
+    fs::rename(target, old, ec);
+    if (ec) throw Error(target.string() + ": cannot replace existing folder: " + ec.message());
+    fs::rename(tmp, target, ec);
+    if (ec) {
+      fs::rename(old, target);
+      throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
+    }
+    fs::remove_all(old, ec);
+  } else {
+    fs::rename(tmp, target, ec);
+    if (ec) throw Error(target.string() + ": cannot move the dataset into place: " + ec.message());
+  }
+}
+
+fs::path checked_target(const fs::path& output_folder, bool overwrite) {
+  const fs::path output = fs::absolute(output_folder).lexically_normal();
+  const fs::path target = output.has_filename() ? output : output.parent_path();
+  std::error_code ec;
+  if (fs::exists(target, ec) && !overwrite) throw Error(target.string() + ": output folder exists (use --overwrite to replace it)");
+  if (!fs::is_directory(target.parent_path(), ec)) throw Error(target.string() + ": parent folder does not exist");
+  return target;
+}
+
+void create_image_folders(const fs::path& dir) {
+  std::error_code ec;
+  for (const char* sub : {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"}) {
+    fs::create_directories(dir / sub, ec);
+    if (ec) throw Error((dir / sub).string() + ": cannot create folder: " + ec.message());
+  }
+}
+
+nlohmann::json problem_spec_to_json(const ProblemSpec& ps) {
+  return {{"protocol", ps.protocol},
+          {"min_overlap", ps.min_overlap},
+          {"max_overlap", ps.max_overlap},
+          {"perturbations", ps.perturbations},
+          {"t_lo", ps.t_lo},
+          {"t_hi", ps.t_hi},
+          {"rot_lo_deg", ps.rot_lo_deg},
+          {"rot_hi_deg", ps.rot_hi_deg},
+          {"grid_rot_deg", ps.grid_rot_deg},
+          {"grid_trans_m", ps.grid_trans_m},
+          {"from", ps.from.string()}};
+}
+
+ProblemSpec problem_spec_from_json(const nlohmann::json& j) {
+  ProblemSpec ps;
+  ps.protocol = j.at("protocol").get<std::string>();
+  ps.min_overlap = j.at("min_overlap").get<double>();
+  ps.max_overlap = j.at("max_overlap").get<double>();
+  ps.perturbations = j.at("perturbations").get<int>();
+  ps.t_lo = j.at("t_lo").get<double>();
+  ps.t_hi = j.at("t_hi").get<double>();
+  ps.rot_lo_deg = j.at("rot_lo_deg").get<double>();
+  ps.rot_hi_deg = j.at("rot_hi_deg").get<double>();
+  ps.grid_rot_deg = j.at("grid_rot_deg").get<std::vector<double>>();
+  ps.grid_trans_m = j.at("grid_trans_m").get<std::vector<double>>();
+  ps.from = j.at("from").get<std::string>();
+  return ps;
+}
+
+std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts parts, int threads) {
+  const PinholeIntrinsics& k = parts.intrinsics;
+  const std::vector<Mat4d>& poses = parts.T_world_camera;
+  const std::vector<std::vector<float>>& exact_depth = parts.exact_depth;
+  const std::size_t n_views = poses.size();
+  if (exact_depth.size() != n_views) throw Error("dataset writer: " + std::to_string(exact_depth.size()) + " depth images for " +
+                                                 std::to_string(n_views) + " views");
+  tbb::task_arena arena(threads > 0 ? threads : int{tbb::task_arena::automatic});
+
+  // 4. Overlap of every ordered pair, in parallel over pairs, written in a fixed order.
+  std::vector<double> overlap(n_views * n_views, 1.0);
+  arena.execute([&] {
+    tbb::parallel_for(std::size_t{0}, n_views * n_views, [&](std::size_t p) {
+      check_interrupted();
+      const std::size_t s = p / n_views, t = p % n_views;
+      if (s != t) overlap[p] = view_overlap(k, exact_depth[s], poses[s], exact_depth[t], poses[t]);
+    });
+  });
+  std::string pairs =
+      "# every ordered view pair; overlap = fraction of the source's valid pixels that the target sees\n"
+      "# t00..t23: row-major 3x4 of T_gt = inv(T_world_target) * T_world_source, mapping source-camera into target-camera coordinates\n"
+      "source,target,overlap,t00,t01,t02,t03,t10,t11,t12,t13,t20,t21,t22,t23\n";
+  for (std::size_t s = 0; s < n_views; ++s)
+    for (std::size_t t = 0; t < n_views; ++t) {
+      if (s == t) continue;
+      const Mat4d T_gt = rigid_inverse(poses[t]) * poses[s];
+      pairs += std::to_string(s) + "," + std::to_string(t) + "," + exact_number(overlap[s * n_views + t]) + pose_row(T_gt) + "\n";
+    }
+  write_text(tmp / "pairs.csv", pairs);
+
+  // Registration problems over the pairs in the overlap range (or a given list, re-scored).
+  std::vector<Vec3d> centroid_target(n_views * n_views, Vec3d::Zero());
+  for (std::size_t s = 0; s < n_views; ++s) {
+    Vec3d sum = Vec3d::Zero();
+    std::size_t count = 0;
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        const float z = exact_depth[s][static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
+        if (z > 0.f) {
+          sum += k.ray_z1(u, v) * double(z);
+          ++count;
+        }
+      }
+    const Vec3d c_source = count ? Vec3d(sum / double(count)) : Vec3d::Zero();
+    for (std::size_t t = 0; t < n_views; ++t) {
+      const Mat4d T_gt = rigid_inverse(poses[t]) * poses[s];
+      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * c_source + T_gt.topRightCorner<3, 1>();
+    }
+  }
+  const ProblemSpec& ps = parts.problems;
+  std::vector<Problem> problems = std::move(parts.problems_from);
+  if (!ps.from.empty()) {
+    for (Problem& p : problems) {
+      if (p.source >= n_views || p.target >= n_views || p.source == p.target)
+        throw Error(ps.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) + " -> " +
+                    std::to_string(p.target) + " are not a pair of this dataset's " + std::to_string(n_views) + " views");
+      p.overlap = overlap[p.source * n_views + p.target];  // this dataset's overlap, not the file's
+    }
+  } else {
+    problems = make_problems(ps, n_views, overlap, centroid_target, parts.seed);
+  }
+  check_interrupted();
+  write_problems_csv(tmp / "problems.csv", problems);
+
+  // 5. Trajectories, intrinsics, TUM indexes, manifest.
+  std::vector<StampedPose> stamped;
+  for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), poses[i]});
+  check_interrupted();
+  write_tum(tmp / "groundtruth.txt", stamped);
+  write_log(tmp / "trajectory.log", poses);
+  const nlohmann::json o3d = {{"width", k.width},
+                              {"height", k.height},
+                              {"intrinsic_matrix", {k.fx, 0.0, 0.0, 0.0, k.fy, 0.0, k.cx, k.cy, 1.0}}};
+  write_text(tmp / "camera_intrinsic.json", o3d.dump(2) + "\n");
+  std::string rgb_txt = "# color images\n# timestamp filename\n", depth_txt = "# depth maps\n# timestamp filename\n", assoc;
+  for (std::size_t i = 0; i < n_views; ++i) {
+    const std::string ts = std::to_string(i), name = view_name(i);
+    rgb_txt += ts + " rgb/" + name + ".png\n";
+    depth_txt += ts + " depth/" + name + ".png\n";
+    assoc += ts + " rgb/" + name + ".png " + ts + " depth/" + name + ".png\n";
+  }
+  write_text(tmp / "rgb.txt", rgb_txt);
+  write_text(tmp / "depth.txt", depth_txt);
+  write_text(tmp / "associations.txt", assoc);
+
+  nlohmann::json manifest = std::move(parts.manifest);
+  manifest["problems"] = problems_json(ps, problems.size());
+  manifest["views"] = std::move(parts.views);
+  write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
+  return problems.size();
+}
+
+std::size_t write_scan_dataset_tail(const fs::path& tmp, ScanDatasetParts parts, int threads) {
+  const std::vector<Mat4d>& T_world_sensor = parts.T_world_sensor;
+  const std::vector<std::vector<Vec3f>>& exact_world = parts.exact_world;
+  const std::size_t n_views = T_world_sensor.size();
+  if (exact_world.size() != n_views || parts.angular_spacing.size() != n_views || parts.centroid_sensor.size() != n_views)
+    throw Error("dataset writer: scan data for " + std::to_string(exact_world.size()) + " of " + std::to_string(n_views) + " views");
+  const bool cross = parts.per_sensor > 0;
+  const std::size_t per_sensor = parts.per_sensor;
+  // Overlap of every ordered pair (ScanOverlapTarget::covers), parallel over pairs.
+  tbb::task_arena arena(threads > 0 ? threads : int{tbb::task_arena::automatic});
   std::vector<std::unique_ptr<ScanOverlapTarget>> targets(n_views);
   arena.execute([&] {
     tbb::parallel_for(std::size_t{0}, n_views, [&](std::size_t i) {
       check_interrupted();
       targets[i] = std::make_unique<ScanOverlapTarget>(exact_world[i], T_world_sensor[i].topRightCorner<3, 1>(),
-                                                       model_of[i]->angular_spacing());
+                                                       parts.angular_spacing[i]);
     });
   });
   std::vector<double> overlap(n_views * n_views, 1.0);
@@ -405,22 +678,23 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   for (std::size_t s = 0; s < n_views; ++s)
     for (std::size_t t = 0; t < n_views; ++t) {
       const Mat4d T_gt = rigid_inverse(T_world_sensor[t]) * T_world_sensor[s];
-      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * stats[s].centroid_sensor + T_gt.topRightCorner<3, 1>();
+      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * parts.centroid_sensor[s] + T_gt.topRightCorner<3, 1>();
       if (cross && (s < per_sensor) == (t < per_sensor)) eligible[s * n_views + t] = -1.0;  // below any --min-overlap
     }
-  if (!opt.problems.from.empty()) {
+  const ProblemSpec& ps = parts.problems;
+  std::vector<Problem> problems = std::move(parts.problems_from);
+  if (!ps.from.empty()) {
     for (Problem& p : problems) {
       if (p.source >= n_views || p.target >= n_views || p.source == p.target)
-        throw Error(opt.problems.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) +
+        throw Error(ps.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) +
                     " -> " + std::to_string(p.target) + " are not a pair of this dataset's " + std::to_string(n_views) + " views");
       p.overlap = overlap[p.source * n_views + p.target];
     }
   } else {
-    problems = make_problems(opt.problems, n_views, eligible, centroid_target, opt.seed);
+    problems = make_problems(ps, n_views, eligible, centroid_target, parts.seed);
   }
   check_interrupted();
   write_problems_csv(tmp / "problems.csv", problems);
-  summary.problems = problems.size();
 
   std::vector<StampedPose> stamped;
   for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), T_world_sensor[i]});
@@ -428,79 +702,62 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   write_tum(tmp / "groundtruth.txt", stamped);
   write_log(tmp / "trajectory.log", T_world_sensor);
 
-  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
-  manifest["output"] = "scan";
-  manifest["sensor"] = {{"model", primary->name()}, {"parameters", primary->parameters()}};
-  if (cross)
-    manifest["cross_sensor"] = {{"model", secondary->name()},
-                                {"parameters", secondary->parameters()},
-                                {"views", {per_sensor, n_views - 1}},
-                                {"problems", "only between views of different sensors"}};
-  manifest["platform"] = {{"speed_m_s", opt.platform_speed},
-                          {"motion", moving ? "T_world_sensor at firing time t = interpolate_pose(T_world_sensor, T_world_sensor_end, "
-                                              "t / scan_seconds): slerp + linear; points in the sensor frame at their firing time"
-                                            : "static"}};
-  manifest["seed"] = opt.seed;
-  nlohmann::json rig_json = rig.description;
-  rig_json["stations"] = "levelled rig camera poses: origin kept, sensor z = world +Y, sensor x = camera view direction projected";
-  if (cross) rig_json["station_assignment"] = "view i < n: station 2i (--sensor); view n + i: station 2i + 1 (--cross-sensor)";
-  manifest["rig"] = rig_json;
-  manifest["problems"] = problems_json(opt.problems, problems.size());
+  nlohmann::json manifest = std::move(parts.manifest);
+  manifest["problems"] = problems_json(ps, problems.size());
   manifest["problems"]["centroid"] = "mean of the source scan's exact points";
-  manifest["scan_ply"] = {{"format", "binary_little_endian"},
-                          {"properties", {"x", "y", "z", "intensity", "ring", "azimuth", "time", "range_gt", "range", "instance"}},
-                          {"types", {"float", "float", "float", "float", "ushort", "float", "float", "float", "float", "ushort"}},
-                          {"exact_point", "(x, y, z) * range_gt / range"}};
-  manifest["conventions"] = {{"pose", "sensor-to-world T_world_sensor; sensor frame x forward, y left, z up (Velodyne)"},
-                             {"azimuth", "radians in [0, 2pi), atan2(y, x), counter-clockwise from +x"},
-                             {"time", "seconds since the start of the scan (beam firing time)"},
-                             {"world", "scene file frame; glTF +Y up"},
-                             {"units", "metres"}};
-  nlohmann::json views = nlohmann::json::array();
-  std::size_t points = 0, beams = 0;
-  double lo = std::numeric_limits<double>::infinity(), hi = 0.0;
-  for (std::size_t i = 0; i < n_views; ++i) {
-    const ScanStats& st = stats[i];
-    points += st.points;
-    beams += st.beams;
-    if (st.points) {
-      lo = std::min(lo, st.range_min);
-      hi = std::max(hi, st.range_max);
-    }
-    std::vector<double> pose;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) pose.push_back(T_world_sensor[i](r, c));
-    std::vector<double> pose_end;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) pose_end.push_back(T_world_sensor_end[i](r, c));
-    views.push_back({{"index", i},
-                     {"sensor", model_of[i]->name()},
-                     {"scan", "scan/" + view_name(i) + ".ply"},
-                     {"T_world_sensor", pose},
-                     {"T_world_sensor_end", pose_end},
-                     {"points", st.points},
-                     {"beams", st.beams},
-                     {"return_fraction", st.beams ? double(st.points) / double(st.beams) : 0.0},
-                     {"range_min", st.range_min},
-                     {"range_max", st.range_max}});
-  }
-  manifest["views"] = views;
+  manifest["views"] = std::move(parts.views);
   write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
-  summary.seconds_write += seconds_since(t0);
+  return problems.size();
+}
 
-  check_interrupted();  // the last safe point: after the rename the dataset is complete
-  move_into_place(tmp, target);
-  guard.release();
-  summary.output = target;
-  summary.views = static_cast<int>(n_views);
-  summary.scan = true;
-  summary.scan_points = points;
-  summary.scan_return_fraction = beams ? double(points) / double(beams) : 0.0;
-  summary.mean_valid_fraction = summary.scan_return_fraction;
-  summary.min_depth = std::isfinite(lo) ? lo : 0.0;
-  summary.max_depth = hi;
-  summary.seconds_total = seconds_since(t_start);
-  return summary;
+}  // namespace detail
+
+namespace {
+
+// dataset.json of an image dataset, without "problems" and "views" (write_image_dataset_tail adds them).
+nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, const fs::path& scene_path, const std::string& scene_sha,
+                              const SensorModel& sensor, const Rig& rig) {
+  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
+  manifest["sensor"] = {{"model", sensor.name()}, {"parameters", sensor.parameters()}};
+  manifest["seed"] = opt.seed;
+  manifest["rig"] = rig.description;
+  manifest["camera"] = opt.camera;
+  manifest["intrinsics"] = intrinsics_json(opt.intrinsics);
+  const LambertLights& l = opt.render.lights;
+  manifest["shading"] = {{"model", to_string(opt.render.shading)},
+                         {"ambient", l.ambient},
+                         {"key_direction", {l.key_direction.x(), l.key_direction.y(), l.key_direction.z()}},
+                         {"key_intensity", l.key_intensity},
+                         {"fill_direction", {l.fill_direction.x(), l.fill_direction.y(), l.fill_direction.z()}},
+                         {"fill_intensity", l.fill_intensity}};
+  manifest["depth_png"] = {{"scale", kDepthPngScale}, {"unit", "1/scale metres"}, {"holds", "z-depth"}, {"invalid", 0}};
+  manifest["conventions"] = {{"pose", "camera-to-world T_world_camera, OpenCV camera axes (x right, y down, z forward)"},
+                             {"pixel_center", "integer coordinates; ray ((u - cx)/fx, (v - cy)/fy, 1)"},
+                             {"world", "scene file frame; glTF +Y up"},
+                             {"units", "metres"},
+                             {"color", "8-bit sRGB"}};
+  return manifest;
+}
+
+nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, const ViewStats& s) {
+  std::vector<double> pose;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) pose.push_back(T_world_camera(r, c));
+  return {{"index", i},
+          {"rgb", view_file("rgb", i)},
+          {"depth", view_file("depth", i)},
+          {"gt_depth", view_file("gt_depth", i)},
+          {"gt_range", view_file("gt_range", i)},
+          {"gt_normal", view_file("gt_normal", i)},
+          {"gt_instance", view_file("gt_instance", i)},
+          {"cloud", view_file("cloud", i)},
+          {"T_world_camera", pose},
+          {"valid_fraction", s.valid_fraction},
+          {"gt_valid_fraction", s.gt_valid_fraction},
+          {"depth_min", s.depth_min},
+          {"depth_max", s.depth_max},
+          {"points", s.points},
+          {"depth_png_unrepresentable", s.png_unrepresentable}};
 }
 
 }  // namespace
@@ -510,19 +767,25 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   GenerateSummary summary;
   if (opt.output.empty()) throw Error("no output folder given (-o)");
   if (opt.threads < 0) throw Error("--threads must be >= 0");
+  const bool sharded = opt.shard_count > 0;
+  if (opt.shard_count < 0 || opt.shard_index < 0 || (!sharded && opt.shard_index != 0) ||
+      (sharded && opt.shard_index >= opt.shard_count))
+    throw Error("--shard: index " + std::to_string(opt.shard_index) + " of count " + std::to_string(opt.shard_count) +
+                " is not a shard (need 0 <= index < count)");
   opt.intrinsics.validate("intrinsics");
   opt.problems.validate();
-  // A given problem list is read first: a broken one fails before any rendering.
+  // A given problem list is read first: a broken one fails before any rendering. Its bytes are
+  // read once; a shard carries those bytes (not a later re-read of a file that may have changed).
   std::vector<Problem> problems;
-  if (!opt.problems.from.empty()) problems = read_problems_csv(opt.problems.from);
+  std::string problems_from_bytes;
+  if (!opt.problems.from.empty()) {
+    problems_from_bytes = read_problems_from(opt.problems.from);
+    problems = read_problems_csv(opt.problems.from);
+    if (sha256_file(opt.problems.from) != sha256_text(problems_from_bytes))
+      throw Error(opt.problems.from.string() + ": changed while synthgen was reading it");
+  }
 
-  const fs::path output = fs::absolute(opt.output).lexically_normal();
-  const fs::path target = output.has_filename() ? output : output.parent_path();
-  std::error_code ec;
-  if (fs::exists(target, ec) && !opt.overwrite)
-    throw Error(target.string() + ": output folder exists (use --overwrite to replace it)");
-  const fs::path parent = target.parent_path();
-  if (!fs::is_directory(parent, ec)) throw Error(target.string() + ": parent folder does not exist");
+  const fs::path target = detail::checked_target(opt.output, opt.overwrite);
 
   // Scan models and their parameters are checked before the scene is loaded: bad input fails fast.
   if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty()) {
@@ -550,20 +813,24 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   summary.seconds_bvh = seconds_since(t0);
   check_interrupted();
   if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty())
-    return generate_scans(opt, scene, scene_path, scene_sha, caster, std::move(problems), target, std::move(summary), t_start);
+    return generate_scans(opt, scene, scene_path, scene_sha, caster, std::move(problems), problems_from_bytes, target,
+                          std::move(summary), t_start);
 
   const auto sensor = make_sensor_model(opt.sensor, opt.sensor_params);
   const Rig rig = make_rig(opt.rig, caster, opt.intrinsics, opt.seed);
   const std::size_t n_views = rig.T_world_camera.size();
+  // The views this run renders: all, or a shard's (docs/cluster.md). Each view is a pure function
+  // of (scene, pose, sensor, seed, view index), so a shard renders it exactly as a whole run does.
+  std::vector<std::size_t> mine;
+  for (std::size_t i = 0; i < n_views; ++i)
+    if (!sharded || i % static_cast<std::size_t>(opt.shard_count) == static_cast<std::size_t>(opt.shard_index)) mine.push_back(i);
 
   // 2. A temporary sibling folder that becomes the dataset only when everything succeeded.
   const fs::path tmp = sibling(target, ".tmp-");
+  std::error_code ec;
   fs::remove_all(tmp, ec);
   FolderGuard guard(tmp);
-  for (const char* sub : {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"}) {
-    fs::create_directories(tmp / sub, ec);
-    if (ec) throw Error((tmp / sub).string() + ": cannot create folder: " + ec.message());
-  }
+  detail::create_image_folders(tmp);
 
   // 3. Views in chunks: each view renders with all threads over its tiles, then a chunk's
   // files are encoded in parallel. Only exact depth is kept for the overlap pass.
@@ -572,157 +839,54 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   std::vector<std::vector<float>> exact_depth(n_views);
   std::vector<ViewStats> stats(n_views);
   std::vector<CapturedView> chunk_views;  // one chunk, its buffers reused by the next
-  for (std::size_t first = 0; first < n_views; first += chunk) {
-    const std::size_t last = std::min(n_views, first + chunk);
+  for (std::size_t first = 0; first < mine.size(); first += chunk) {
+    const std::size_t last = std::min(mine.size(), first + chunk);
     t0 = Clock::now();
     chunk_views.resize(last - first);
-    for (std::size_t i = first; i < last; ++i) {
+    for (std::size_t j = first; j < last; ++j) {
       check_interrupted();
-      capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[i], opt.render, opt.seed,
-                   static_cast<std::uint32_t>(i), chunk_views[i - first]);
+      capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[mine[j]], opt.render, opt.seed,
+                   static_cast<std::uint32_t>(mine[j]), chunk_views[j - first]);
     }
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, chunk_views.size(), [&](std::size_t j) {
-        write_view_files(tmp, first + j, opt.intrinsics, chunk_views[j]);
-        stats[first + j] = view_stats(chunk_views[j]);
+        write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j]);
+        stats[mine[first + j]] = view_stats(chunk_views[j]);
       });
     });
-    for (std::size_t j = 0; j < chunk_views.size(); ++j) exact_depth[first + j] = chunk_views[j].exact.depth;
+    for (std::size_t j = 0; j < chunk_views.size(); ++j) exact_depth[mine[first + j]] = chunk_views[j].exact.depth;
     summary.seconds_write += seconds_since(t0);
-    if (opt.progress) opt.progress(static_cast<int>(last), static_cast<int>(n_views));
+    if (opt.progress) opt.progress(static_cast<int>(last), static_cast<int>(mine.size()));
   }
 
-  // 4. Overlap of every ordered pair, in parallel over pairs, written in a fixed order.
   t0 = Clock::now();
-  std::vector<double> overlap(n_views * n_views, 1.0);
-  arena.execute([&] {
-    tbb::parallel_for(std::size_t{0}, n_views * n_views, [&](std::size_t p) {
-      check_interrupted();
-      const std::size_t s = p / n_views, t = p % n_views;
-      if (s != t)
-        overlap[p] = view_overlap(opt.intrinsics, exact_depth[s], rig.T_world_camera[s], exact_depth[t], rig.T_world_camera[t]);
-    });
-  });
-  std::string pairs =
-      "# every ordered view pair; overlap = fraction of the source's valid pixels that the target sees\n"
-      "# t00..t23: row-major 3x4 of T_gt = inv(T_world_target) * T_world_source, mapping source-camera into target-camera coordinates\n"
-      "source,target,overlap,t00,t01,t02,t03,t10,t11,t12,t13,t20,t21,t22,t23\n";
-  for (std::size_t s = 0; s < n_views; ++s)
-    for (std::size_t t = 0; t < n_views; ++t) {
-      if (s == t) continue;
-      const Mat4d T_gt = rigid_inverse(rig.T_world_camera[t]) * rig.T_world_camera[s];
-      pairs += std::to_string(s) + "," + std::to_string(t) + "," + exact_number(overlap[s * n_views + t]) + pose_row(T_gt) + "\n";
-    }
-  write_text(tmp / "pairs.csv", pairs);
-
-  // Registration problems over the pairs in the overlap range (or a given list, re-scored).
-  std::vector<Vec3d> centroid_target(n_views * n_views, Vec3d::Zero());
-  for (std::size_t s = 0; s < n_views; ++s) {
-    Vec3d sum = Vec3d::Zero();
-    std::size_t count = 0;
-    for (int v = 0; v < opt.intrinsics.height; ++v)
-      for (int u = 0; u < opt.intrinsics.width; ++u) {
-        const float z = exact_depth[s][static_cast<std::size_t>(v) * static_cast<std::size_t>(opt.intrinsics.width) + static_cast<std::size_t>(u)];
-        if (z > 0.f) {
-          sum += opt.intrinsics.ray_z1(u, v) * double(z);
-          ++count;
-        }
-      }
-    const Vec3d c_source = count ? Vec3d(sum / double(count)) : Vec3d::Zero();
-    for (std::size_t t = 0; t < n_views; ++t) {
-      const Mat4d T_gt = rigid_inverse(rig.T_world_camera[t]) * rig.T_world_camera[s];
-      centroid_target[s * n_views + t] = T_gt.topLeftCorner<3, 3>() * c_source + T_gt.topRightCorner<3, 1>();
-    }
-  }
-  if (!opt.problems.from.empty()) {
-    for (Problem& p : problems) {
-      if (p.source >= n_views || p.target >= n_views || p.source == p.target)
-        throw Error(opt.problems.from.string() + ": problem " + std::to_string(p.id) + ": views " + std::to_string(p.source) +
-                    " -> " + std::to_string(p.target) + " are not a pair of this dataset's " + std::to_string(n_views) + " views");
-      p.overlap = overlap[p.source * n_views + p.target];  // this dataset's overlap, not the file's
-    }
-  } else {
-    problems = make_problems(opt.problems, n_views, overlap, centroid_target, opt.seed);
-  }
-  check_interrupted();
-  write_problems_csv(tmp / "problems.csv", problems);
-  summary.problems = problems.size();
-
-  // 5. Trajectories, intrinsics, TUM indexes, manifest.
-  std::vector<StampedPose> stamped;
-  for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), rig.T_world_camera[i]});
-  check_interrupted();
-  write_tum(tmp / "groundtruth.txt", stamped);
-  write_log(tmp / "trajectory.log", rig.T_world_camera);
-  const PinholeIntrinsics& k = opt.intrinsics;
-  const nlohmann::json o3d = {{"width", k.width},
-                              {"height", k.height},
-                              {"intrinsic_matrix", {k.fx, 0.0, 0.0, 0.0, k.fy, 0.0, k.cx, k.cy, 1.0}}};
-  write_text(tmp / "camera_intrinsic.json", o3d.dump(2) + "\n");
-  std::string rgb_txt = "# color images\n# timestamp filename\n", depth_txt = "# depth maps\n# timestamp filename\n", assoc;
-  for (std::size_t i = 0; i < n_views; ++i) {
-    const std::string ts = std::to_string(i), name = view_name(i);
-    rgb_txt += ts + " rgb/" + name + ".png\n";
-    depth_txt += ts + " depth/" + name + ".png\n";
-    assoc += ts + " rgb/" + name + ".png " + ts + " depth/" + name + ".png\n";
-  }
-  write_text(tmp / "rgb.txt", rgb_txt);
-  write_text(tmp / "depth.txt", depth_txt);
-  write_text(tmp / "associations.txt", assoc);
-
-  nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
-  manifest["sensor"] = {{"model", sensor->name()}, {"parameters", sensor->parameters()}};
-  manifest["seed"] = opt.seed;
-  manifest["rig"] = rig.description;
-  manifest["problems"] = problems_json(opt.problems, problems.size());
-  manifest["camera"] = opt.camera;
-  manifest["intrinsics"] = intrinsics_json(k);
-  const LambertLights& l = opt.render.lights;
-  manifest["shading"] = {{"model", to_string(opt.render.shading)},
-                         {"ambient", l.ambient},
-                         {"key_direction", {l.key_direction.x(), l.key_direction.y(), l.key_direction.z()}},
-                         {"key_intensity", l.key_intensity},
-                         {"fill_direction", {l.fill_direction.x(), l.fill_direction.y(), l.fill_direction.z()}},
-                         {"fill_intensity", l.fill_intensity}};
-  manifest["depth_png"] = {{"scale", kDepthPngScale}, {"unit", "1/scale metres"}, {"holds", "z-depth"}, {"invalid", 0}};
-  manifest["conventions"] = {{"pose", "camera-to-world T_world_camera, OpenCV camera axes (x right, y down, z forward)"},
-                             {"pixel_center", "integer coordinates; ray ((u - cx)/fx, (v - cy)/fy, 1)"},
-                             {"world", "scene file frame; glTF +Y up"},
-                             {"units", "metres"},
-                             {"color", "8-bit sRGB"}};
+  nlohmann::json manifest = image_manifest(opt, scene, scene_path, scene_sha, *sensor, rig);
   nlohmann::json views = nlohmann::json::array();
-  double valid_sum = 0.0, lo = std::numeric_limits<double>::infinity(), hi = 0.0;
-  for (std::size_t i = 0; i < n_views; ++i) {
-    const std::string name = view_name(i);
-    const ViewStats& s = stats[i];
-    valid_sum += s.valid_fraction;
-    if (s.points) {
-      lo = std::min(lo, s.depth_min);
-      hi = std::max(hi, s.depth_max);
-    }
-    std::vector<double> pose;
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) pose.push_back(rig.T_world_camera[i](r, c));
-    views.push_back({{"index", i},
-                     {"rgb", "rgb/" + name + ".png"},
-                     {"depth", "depth/" + name + ".png"},
-                     {"gt_depth", "gt/depth/" + name + ".exr"},
-                     {"gt_range", "gt/range/" + name + ".exr"},
-                     {"gt_normal", "gt/normal/" + name + ".exr"},
-                     {"gt_instance", "gt/instance/" + name + ".png"},
-                     {"cloud", "cloud/" + name + ".ply"},
-                     {"T_world_camera", pose},
-                     {"valid_fraction", s.valid_fraction},
-                     {"gt_valid_fraction", s.gt_valid_fraction},
-                     {"depth_min", s.depth_min},
-                     {"depth_max", s.depth_max},
-                     {"points", s.points},
-                     {"depth_png_unrepresentable", s.png_unrepresentable}});
+  for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i]));
+  if (sharded) {
+    ShardManifest shard;
+    shard.index = static_cast<std::size_t>(opt.shard_index);
+    shard.count = static_cast<std::size_t>(opt.shard_count);
+    shard.dataset_views = n_views;
+    shard.manifest = std::move(manifest);
+    shard.problem_spec = detail::problem_spec_to_json(opt.problems);
+    shard.views = std::move(views);
+    if (!opt.problems.from.empty()) copy_problems_from(problems_from_bytes, tmp, shard);
+    write_shard_manifest(tmp, shard);
+  } else {
+    detail::ImageDatasetParts parts;
+    parts.intrinsics = opt.intrinsics;
+    parts.T_world_camera = rig.T_world_camera;
+    parts.exact_depth = std::move(exact_depth);
+    parts.problems = opt.problems;
+    parts.problems_from = std::move(problems);
+    parts.seed = opt.seed;
+    parts.manifest = std::move(manifest);
+    parts.views = std::move(views);
+    summary.problems = detail::write_image_dataset_tail(tmp, std::move(parts), opt.threads);
   }
-  manifest["views"] = views;
-  write_text(tmp / "dataset.json", manifest.dump(2) + "\n");
   summary.seconds_write += seconds_since(t0);
 
   // 6. Into place.
@@ -730,9 +894,18 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   move_into_place(tmp, target);
   guard.release();
 
+  double valid_sum = 0.0, lo = std::numeric_limits<double>::infinity(), hi = 0.0;
+  for (const std::size_t i : mine) {
+    valid_sum += stats[i].valid_fraction;
+    if (stats[i].points) {
+      lo = std::min(lo, stats[i].depth_min);
+      hi = std::max(hi, stats[i].depth_max);
+    }
+  }
   summary.output = target;
-  summary.views = static_cast<int>(n_views);
-  summary.mean_valid_fraction = n_views ? valid_sum / static_cast<double>(n_views) : 0.0;
+  summary.views = static_cast<int>(mine.size());
+  summary.shard = sharded;
+  summary.mean_valid_fraction = mine.empty() ? 0.0 : valid_sum / static_cast<double>(mine.size());
   summary.min_depth = std::isfinite(lo) ? lo : 0.0;
   summary.max_depth = hi;
   summary.seconds_total = seconds_since(t_start);

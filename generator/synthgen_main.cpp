@@ -7,16 +7,25 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/generator/generate.hpp"
+#include "synthreg/generator/shard.hpp"
 #include "synthreg/interrupt.hpp"
+#include "synthreg/shard.hpp"
 
 namespace {
 
 // The recorded command line omits the output folder and the thread count: neither changes the
 // dataset's content, and leaving them in would make identical datasets differ by their manifest.
+// The shard options are left out altogether, so a merged dataset records the command of the
+// one-machine run it equals (docs/cluster.md).
 std::vector<std::string> recorded_command_line(int argc, char** argv) {
   std::vector<std::string> out{"synthgen"};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--shard" || a == "--shard-count") {
+      ++i;
+      continue;
+    }
+    if (a.rfind("--shard=", 0) == 0 || a.rfind("--shard-count=", 0) == 0) continue;
     for (const char* flag : {"-o", "--output", "--threads", "-j"}) {
       if (a == flag) {
         out.push_back(a);
@@ -36,16 +45,57 @@ std::vector<std::string> recorded_command_line(int argc, char** argv) {
   return out;
 }
 
+// synthgen merge SHARD_DIR... -o DATASET
+int merge_main(int argc, char** argv) {
+  CLI::App app{"synthgen merge: assemble the shard folders of one `synthgen --shard I/N` run into the dataset a one-machine\n"
+               "run of the same command writes, byte for byte (docs/cluster.md).", "synthgen merge"};
+  app.get_formatter()->column_width(38);
+  app.footer("Refused (exit 1, nothing written): a folder without shard.json, shards of other settings, seeds or shard counts,\n"
+             "a shard given twice, a missing shard. Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted.");
+  std::vector<std::string> shards;
+  std::string output;
+  synthreg::MergeOptions opt;
+  bool quiet = false;
+  app.add_option("shards", shards, "The N shard folders (any order)")->required();
+  app.add_option("-o,--output", output, "Output dataset folder (refused if it exists, unless --overwrite)")->required();
+  app.add_option("-j,--threads", opt.threads, "Threads for the overlap pass (0 = all cores); never changes the output")->capture_default_str();
+  app.add_flag("--overwrite", opt.overwrite, "Replace an existing output folder (atomically, once the new one is complete)");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "synthgen merge: " << e.what() << "\n" << app.help() << std::flush;
+    return 2;
+  }
+  try {
+    opt.output = output;
+    std::vector<std::filesystem::path> dirs(shards.begin(), shards.end());
+    const synthreg::GenerateSummary s = synthreg::merge_shards(dirs, opt);
+    if (!quiet) std::printf("dataset: %s\nviews:   %d from %zu shards\nproblems: %zu\n", s.output.c_str(), s.views, dirs.size(), s.problems);
+    return 0;
+  } catch (const synthreg::Interrupted& e) {
+    std::fprintf(stderr, "synthgen: %s: no dataset written\n", e.what().c_str());
+    return e.exit_code();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "synthgen: error: merge: %s\n", e.what());
+    return 1;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   synthreg::install_interrupt_handlers();
+  if (argc > 1 && std::string(argv[1]) == "merge") return merge_main(argc - 1, argv + 1);
   CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1).\n"
                "With no scene it renders the bundled default scene (room.gltf)."};
   app.set_version_flag("--version", std::string("synthgen ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(38);
   app.footer("Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted by SIGINT / SIGTERM. An interrupted or failed\n"
-             "run leaves no dataset and no temporary folder (the dataset is written into a hidden sibling and renamed at the end).");
+             "run leaves no dataset and no temporary folder (the dataset is written into a hidden sibling and renamed at the end).\n"
+             "Many machines: synthgen ... --shard I/N -o shardI, then synthgen merge shard0 ... -o DATASET (docs/cluster.md).");
 
   synthreg::GenerateOptions opt;
   std::string scene, output = "dataset", camera = "kinect_v1", shading = "lambert";
@@ -109,6 +159,15 @@ int main(int argc, char** argv) {
   app.add_flag("--allow-missing-textures", opt.load.allow_missing_textures,
                "Render a material whose texture is missing with its base colour (warns) instead of failing");
   app.add_flag("--overwrite", opt.overwrite, "Replace an existing output folder (atomically, once the new one is complete)");
+  std::string shard_text;
+  std::size_t shard_count = 0;
+  app.add_option("--shard", shard_text,
+                 "Render only shard I/N (views i with i % N == I) into a shard folder for `synthgen merge`; auto: from Slurm "
+                 "(SLURM_ARRAY_TASK_ID/_COUNT) or Kubernetes (JOB_COMPLETION_INDEX); images and scans (docs/cluster.md)");
+  app.add_option("--shard-count", shard_count,
+                 "The shard count N for --shard auto: Kubernetes; Slurm re-runs of single tasks, the task id then being the "
+                 "shard index (else $SYNTHREG_SHARD_COUNT)")
+      ->check(CLI::Range(std::size_t{1}, synthreg::kMaxShardCount));
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
 
   try {
@@ -127,6 +186,18 @@ int main(int argc, char** argv) {
       std::printf("%-20s %5dx%-5d fx=%.1f fy=%.1f cx=%.1f cy=%.1f  %s\n", p.name.c_str(), p.intrinsics.width,
                   p.intrinsics.height, p.intrinsics.fx, p.intrinsics.fy, p.intrinsics.cx, p.intrinsics.cy, p.description.c_str());
     return 0;
+  }
+
+  if (!shard_text.empty() || shard_count > 0) {
+    try {
+      if (shard_text.empty()) throw synthreg::Error("--shard-count needs --shard auto");
+      const synthreg::Shard shard = synthreg::parse_shard(shard_text, shard_count);
+      opt.shard_index = static_cast<int>(shard.index);
+      opt.shard_count = static_cast<int>(shard.count);
+    } catch (const synthreg::Error& e) {
+      std::fprintf(stderr, "synthgen: %s\n", e.what());
+      return 2;
+    }
   }
 
   try {
@@ -187,7 +258,9 @@ int main(int argc, char** argv) {
         std::fflush(stderr);
       };
     const synthreg::GenerateSummary s = synthreg::generate_dataset(opt);
-    if (!quiet) {
+    if (!quiet && s.shard) {
+      std::printf("shard:   %d/%d -> %s (%d views; assemble with synthgen merge)\n", opt.shard_index, opt.shard_count, s.output.c_str(), s.views);
+    } else if (!quiet) {
       for (const std::string& w : s.warnings) std::fprintf(stderr, "synthgen: warning: %s\n", w.c_str());
       std::printf("dataset: %s\n", s.output.c_str());
       std::printf("scene:   %s (%zu triangles)\n", s.scene.c_str(), s.triangles);

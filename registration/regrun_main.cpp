@@ -37,6 +37,7 @@
 #include "synthreg/registration/registration.hpp"
 #include "synthreg/results_io.hpp"
 #include "synthreg/sha256.hpp"
+#include "synthreg/shard.hpp"
 
 namespace fs = std::filesystem;
 using namespace synthreg;
@@ -155,6 +156,8 @@ struct RunOptions {
   bool overwrite = false;
   bool resume = false;
   bool quiet = false;
+  std::string shard;            ///< --shard I/N | auto (docs/cluster.md); empty = every problem
+  std::size_t shard_count = 0;  ///< --shard-count (Kubernetes)
 };
 
 /// Writes one method's folder into a temporary sibling and renames it into place. An
@@ -199,6 +202,7 @@ nlohmann::json comparable(const nlohmann::json& meta, bool multiview, bool refin
   nlohmann::json k = nlohmann::json::object();
   for (const char* f : {"name", "version", "tool", "parameters", "preprocess", "needs", "dataset", "problems", "problem_count", "timeout_s"})
     k[f] = meta.contains(f) ? meta[f] : nlohmann::json();
+  if (meta.contains("shard")) k["shard"] = meta["shard"];  // --shard I/N: only in sharded runs' keys
   k["multiview"] = multiview;
   k["refine_depth"] = refine_depth;
   return k;
@@ -337,6 +341,13 @@ int main(int argc, char** argv) {
                "Continue an interrupted run from <output>/.partial/: finished problems are not run again, methods already complete are "
                "kept; refused if the methods' parameters or the dataset differ");
   app.add_flag("--list-methods", list_methods, "List the method names and exit");
+  app.add_option("--shard", opt.shard,
+                 "Run only shard I/N of the problems (positions p % N == I of the problem list); auto: from Slurm or Kubernetes "
+                 "(docs/cluster.md). Merge the shards' results with `regeval merge`");
+  app.add_option("--shard-count", opt.shard_count,
+                 "The shard count N for --shard auto: Kubernetes; Slurm re-runs of single tasks, the task id then being the "
+                 "shard index (else $SYNTHREG_SHARD_COUNT)")
+      ->check(CLI::Range(std::size_t{1}, kMaxShardCount));
   app.add_flag("-q,--quiet", opt.quiet, "Print nothing but errors");
   app.footer("Exit codes: 0 ok (per-problem failures are statuses), 1 error (e.g. a file that cannot be written: disk full), 2 bad\n"
              "usage, 130 / 143 interrupted by SIGINT / SIGTERM. Each finished problem is journaled in <output>/.partial/<method>/; an\n"
@@ -372,6 +383,7 @@ int main(int argc, char** argv) {
   // Usage checks that need no files: method list, parameter syntax, problem selection.
   std::map<std::string, MethodParams> params;
   std::set<std::uint64_t> selection;
+  std::optional<Shard> shard;
   try {
     std::stringstream ss(methods);
     for (std::string m; std::getline(ss, m, ',');) {
@@ -394,6 +406,12 @@ int main(int argc, char** argv) {
       params[method][p.substr(dot + 1, eq - dot - 1)] = p.substr(eq + 1);
     }
     if (!opt.problems.empty()) selection = parse_selection(opt.problems);
+    if (opt.shard_count > 0 && opt.shard.empty()) throw Error("--shard-count needs --shard auto");
+    if (!opt.shard.empty()) {
+      shard = parse_shard(opt.shard, opt.shard_count);
+      if (opt.multiview || opt.refine_depth)
+        throw Error("--shard: --multiview and --refine-depth need every problem of the dataset; run them unsharded");
+    }
   } catch (const Error& e) {
     std::fprintf(stderr, "regrun: %s\n", e.what());
     return 2;
@@ -429,6 +447,14 @@ int main(int argc, char** argv) {
     }
     if (problems.empty() && !opt.multiview && !opt.refine_depth)
       throw Error((ds.root / "problems.csv").string() + ": no problems to run");
+    // A shard runs the positions p % N == I of the problem list; `regeval merge` interleaves them back.
+    const std::size_t all_problems = problems.size();
+    if (shard) {
+      std::vector<Problem> mine;
+      for (std::size_t pi = 0; pi < problems.size(); ++pi)
+        if (shard->holds(pi)) mine.push_back(problems[pi]);
+      problems = std::move(mine);
+    }
 
     // What each method's method.json says about the run, and the key --resume compares: the
     // method.json fields plus the dataset's dataset.json and problems.csv checksums.
@@ -456,6 +482,13 @@ int main(int argc, char** argv) {
                        {"problem_count", problems.size()},
                        {"timeout_s", opt.timeout_s},
                        {"direction", "estimates map source-camera coordinates into target-camera coordinates"}});
+      if (shard)
+        metas.back()["shard"] = {{"index", shard->index},
+                                 {"count", shard->count},
+                                 {"of_problems", all_problems},
+                                 {"slicing", "positions p % count == index of the problem list"},
+                                 {"dataset_json_sha256", dataset_sha},
+                                 {"problems_csv_sha256", problems_sha}};
       nlohmann::json key = comparable(metas.back(), opt.multiview, opt.refine_depth);
       key["dataset"]["dataset_json_sha256"] = dataset_sha;
       key["dataset"]["problems_csv_sha256"] = problems_sha;

@@ -477,6 +477,63 @@ TEST_F(RegevalCli, NothingToScoreExitsOneWithTheReason) {
   EXPECT_EQ(regeval("--help", work.path()).code, 0);
 }
 
+// Several results folders are scored as one, a column per dataset (seed 003's tables): the same
+// method on two datasets gives two cells; the same method on the same dataset in two folders, two
+// different datasets under one folder name, or several folders without -o are refused.
+TEST_F(RegevalCli, SeveralResultsFoldersGiveAColumnPerDataset) {
+  test::TempDir work("regeval_several");
+  const fs::path copy = work / "ds_copy";
+  fs::copy(ds(), copy, fs::copy_options::recursive);
+  auto method_on = [](const fs::path& results, const std::string& name, const fs::path& dataset) {
+    const fs::path m = results / name;
+    fs::create_directories(m);
+    test::write_text(m / "method.json", nlohmann::json({{"name", name}, {"dataset", dataset.string()}}).dump());
+    return m;
+  };
+  const fs::path a = work / "a", b = work / "b", report = work / "report";
+  write_estimates_csv(method_on(a, "exact", ds()) / "estimates.csv", estimates(false));
+  write_estimates_csv(method_on(a, "initial", ds()) / "estimates.csv", estimates(true));
+  write_estimates_csv(method_on(b, "exact", copy) / "estimates.csv", estimates(false));
+  RunResult r = regeval(a.string() + " " + b.string() + " -o " + report.string(), work.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::map<std::string, std::size_t> rows;  // "method/dataset" -> rows
+  for (const CsvRow& row : read_csv(report / "per_problem.csv")) {
+    ++rows[row.at("method") + "/" + row.at("dataset")];
+    if (row.at("method") == "exact") {
+      EXPECT_EQ(num(row, "rre_deg"), 0.0) << row.at("dataset");
+    }
+  }
+  EXPECT_EQ(rows["exact/ds"], problems_->size());
+  EXPECT_EQ(rows["exact/ds_copy"], problems_->size());
+  EXPECT_EQ(rows["initial/ds"], problems_->size());
+  EXPECT_EQ(rows.size(), 3u);
+  const std::string md = read_text(report / "summary.md");
+  EXPECT_NE(md.find("| method | ds | ds_copy |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| exact | 100.0 | 100.0 |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| initial | "), std::string::npos) << md;
+  EXPECT_NE(md.find(" | – |"), std::string::npos) << md;  // initial has no ds_copy cell
+
+  // Refusals, nothing written.
+  fs::remove_all(report);
+  const fs::path c = work / "c";
+  write_estimates_csv(method_on(c, "exact", ds()) / "estimates.csv", estimates(false));
+  r = regeval(a.string() + " " + c.string() + " -o " + report.string(), work.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("is also in"), std::string::npos) << r.out;
+  const fs::path other = work / "other" / "ds";
+  fs::create_directories(other.parent_path());
+  fs::copy(ds(), other, fs::copy_options::recursive);
+  test::write_text(other / "dataset.json", read_text(other / "dataset.json") + "\n");  // another sha256
+  const fs::path d = work / "d";
+  write_estimates_csv(method_on(d, "exact", other) / "estimates.csv", estimates(false));
+  r = regeval(a.string() + " " + d.string() + " -o " + report.string(), work.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("with the same folder name 'ds'"), std::string::npos) << r.out;
+  EXPECT_EQ(regeval(a.string() + " " + b.string(), work.path()).code, 2);
+  EXPECT_EQ(regeval(a.string() + " " + b.string() + " -o " + report.string() + " --dataset " + ds().string(), work.path()).code, 2);
+  EXPECT_FALSE(fs::exists(report));
+}
+
 TEST_F(RegevalCli, ReportHtmlRendersInHeadlessChromium) {
   if (std::system("command -v chromium > /dev/null 2>&1") != 0) GTEST_SKIP() << "chromium is not installed";
   test::TempDir work("regeval_html");

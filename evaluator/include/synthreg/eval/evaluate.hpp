@@ -121,4 +121,12 @@ struct Evaluation {
 /// (no results folder, no method folder, no method with a usable output), with the reason.
 [[nodiscard]] Evaluation evaluate(const EvalOptions& options);
 
+/// Several results folders scored as one: `evaluate` of each (options.results replaced), rows,
+/// issues and records concatenated in folder order, so the summary has a column per dataset
+/// (seed 003's tables, docs/evaluation.md "Several results folders"). Throws synthreg::Error,
+/// naming the folder, when one has nothing to score, when two folders hold the same method on
+/// the same dataset (shards: `regeval merge` first), or when two different datasets have the
+/// same folder name (the column label).
+[[nodiscard]] Evaluation evaluate_folders(const EvalOptions& options, const std::vector<std::filesystem::path>& results);
+
 }  // namespace synthreg::eval

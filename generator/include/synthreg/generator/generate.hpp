@@ -59,8 +59,14 @@ struct GenerateOptions {
   ProblemSpec problems;
   std::uint64_t seed = 0;
   int threads = 0;                           ///< 0 = all cores; never changes the output
+  /// Shard `shard_index` of `shard_count` (docs/cluster.md): render only the views i with
+  /// i % shard_count == shard_index into a shard folder (shard.json, no pairs or problems) for
+  /// merge_shards. 0 = a whole dataset. Image and scan datasets. Need 0 <= index < count (else
+  /// synthreg::Error); index 0 when count is 0.
+  int shard_index = 0;
+  int shard_count = 0;
   bool overwrite = false;
-  std::vector<std::string> command_line;     ///< recorded in dataset.json (output and threads elided)
+  std::vector<std::string> command_line;     ///< recorded in dataset.json (output and threads elided, shard options left out)
   std::function<void(int done, int total)> progress;  ///< called after each view is written
 };
 
@@ -76,6 +82,7 @@ struct GenerateSummary {
   double seconds_write = 0.0;  // encoding and writing files, the overlap of every pair, problems, manifest
   double seconds_total = 0.0;
   std::vector<std::string> warnings;
+  bool shard = false;              ///< a shard folder (views = the shard's views; no problems)
   bool scan = false;               ///< a scan dataset (min/max_depth then hold the measured range)
   std::size_t scan_points = 0;     ///< total returns over all scans
   double scan_return_fraction = 0.0;  ///< returns / beams fired, over all scans
