@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Seed 003's comparison on our data (docs/results/seed003.md, issue 6): the seed's method set
+# (ICP point-to-point, point-to-plane, multi-scale ICP, FPFH + RANSAC, FGR) plus ours (GICP, IKCP
+# K = 10, and the global + local pipelines the seed's limitations section recommends) on the bundled
+# room and tabletop under each SENSOR, thesis protocol (misplacements up to 60° and 0.5 m per axis).
+# usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]
+#   SENSORS  comma-separated (default ideal,kinect_v1); PROBLEMS per dataset, the first of
+#   problems.csv (default 24); VIEWS ring views at 320x240 (default 12). Pairs with overlap >= 0.3,
+#   2 misplacements per pair, seed 3003 (no method was tuned on it).
+# Writes the datasets WORK_DIR/<scene>_<sensor>/ (the folder name is the report's column label)
+# and their results WORK_DIR/results/<scene>_<sensor>/, then scores everything with one regeval call
+# over those results folders (datasets as columns: the seed's table layout) into WORK_DIR/report.
+set -euo pipefail
+BUILD=${1:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]}
+WORK=${2:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]}
+SENSORS=${3:-ideal,kinect_v1}
+PROBLEMS=${4:-24}
+VIEWS=${5:-12}
+METHODS=icp_p2p,icp_p2l,multiscale_icp,ransac,fgr,gicp,ikcp_k10,ransac+icp_p2l,fgr+icp_p2l
+mkdir -p "$WORK"
+results=()
+IFS=, read -ra sensors <<< "$SENSORS"
+for scene in room tabletop; do
+  case "$scene" in
+    room) rig=(); voxel=0.02 ;;
+    tabletop) rig=(--rig-radius 0.9 --rig-height 0.6); voxel=0.005 ;;  # the default ring sees the table edge-on
+  esac
+  for sensor in "${sensors[@]}"; do
+    ds="$WORK/${scene}_${sensor}" res="$WORK/results/${scene}_${sensor}"
+    rm -rf "$ds" "$res"
+    mkdir -p "$WORK/results"
+    "$BUILD/generator/synthgen" "$BUILD/scenes/$scene.gltf" "${rig[@]}" --views "$VIEWS" --width 320 --height 240 \
+      --sensor "$sensor" --protocol thesis --min-overlap 0.3 --perturbations 2 --seed 3003 -q -o "$ds"
+    awk -v keep="$PROBLEMS" '/^#|^id,/ {print; next} kept < keep {print; kept++}' "$ds/problems.csv" > "$ds/problems.csv.tmp"
+    mv "$ds/problems.csv.tmp" "$ds/problems.csv"
+    # Local methods (and the local stage of a pipeline) on VOXEL-downsampled clouds; ransac and fgr
+    # prepare their own 5 cm clouds (seed 003's preset).
+    params=()
+    IFS=, read -ra list <<< "$METHODS"
+    for m in "${list[@]}"; do params+=(--param "$m.preprocess.voxel_size=$voxel"); done
+    start=$(date +%s)
+    "$BUILD/registration/regrun" "$ds" --methods "$METHODS" "${params[@]}" --timeout 120 -q -o "$res"
+    echo "== ${scene}_${sensor}: $(grep -vc '^#\|^id,' "$ds/problems.csv") problems, regrun $(( $(date +%s) - start )) s"
+    results+=("$res")
+  done
+done
+"$BUILD/evaluator/regeval" "${results[@]}" -q -o "$WORK/report" > "$WORK/summary.md"
+echo "summary: $WORK/summary.md"
