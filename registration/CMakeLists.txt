@@ -49,7 +49,18 @@ endif()
 set(SYNTHREG_PCL AUTO CACHE STRING "Build the pcl_* regrun methods: AUTO, ON or OFF (needs libpcl-dev)")
 set_property(CACHE SYNTHREG_PCL PROPERTY STRINGS AUTO ON OFF)
 set(SYNTHREG_WITH_PCL OFF)
-if(NOT SYNTHREG_PCL STREQUAL "OFF")
+# Not in the sanitizer and fuzzer builds unless asked for (ON): under -fsanitize=address Eigen
+# stops trusting malloc's alignment (__SANITIZE_ADDRESS__ turns EIGEN_MALLOC_ALREADY_ALIGNED off)
+# and allocates dynamic matrices with its handmade aligned allocator, while Debian's libpcl, built
+# without ASan, frees them with plain free(): Eigen's template functions are shared between our
+# binary and libpcl (symbol interposition), so a matrix allocated by one and freed by the other is
+# a bad free that exists only in the sanitized build (ASan reported it in GICP6D).
+set(_synthreg_pcl_mode "${SYNTHREG_PCL}")
+if((SYNTHREG_SANITIZE OR SYNTHREG_BUILD_FUZZERS) AND SYNTHREG_PCL STREQUAL "AUTO")
+  set(_synthreg_pcl_mode OFF)
+  message(STATUS "synthreg: sanitizer build: the PCL backend is left out (SYNTHREG_PCL=ON forces it; see registration/CMakeLists.txt)")
+endif()
+if(NOT _synthreg_pcl_mode STREQUAL "OFF")
   # Only the components the backend uses. PCL's config reaches VTK through registration ->
   # features -> 2d, whose VTK dependency is optional; Debian 12's VTK config then wants
   # find_package(MPI) with C enabled first, and would put ~40 VTK libraries into our link for
