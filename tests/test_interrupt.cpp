@@ -127,14 +127,6 @@ std::optional<fs::path> tmp_sibling(const fs::path& dir, const std::string& name
   return std::nullopt;
 }
 
-/// Every file under `root`, hidden ones included, as relative paths.
-std::vector<std::string> files_under(const fs::path& root) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.is_regular_file()) out.push_back(fs::relative(e.path(), root).string());
-  std::sort(out.begin(), out.end());
-  return out;
-}
 
 /// runtime_s of each data row of estimates.csv, in file order.
 std::vector<std::string> runtimes(const fs::path& p) {
@@ -272,8 +264,8 @@ TEST(Interrupt, RegrunResumeMatchesAnUninterruptedRun) {
   ASSERT_EQ(run(regrun_args(f.ds, out, {"--resume"}), log), 0) << read_text(log);
   EXPECT_NE(read_text(log).find("resuming, " + std::to_string(journaled.size()) + "/" + std::to_string(problems)), std::string::npos)
       << read_text(log);
-  ASSERT_EQ(files_under(out), files_under(f.reference()));  // the journal is gone, nothing else is new
-  for (const std::string& file : files_under(f.reference())) {
+  ASSERT_EQ(test::files_under(out), test::files_under(f.reference()));  // the journal is gone, nothing else is new
+  for (const std::string& file : test::files_under(f.reference())) {
     if (fs::path(file).filename() == "estimates.csv")
       EXPECT_EQ(test::without_runtime(out / file), test::without_runtime(f.reference() / file)) << file;
     else
@@ -391,8 +383,8 @@ TEST(DiskFull, RegrunFailsCleanlyAndResumes) {
   ASSERT_EQ(run(regrun_args(f.ds, out, {"--resume"}), dir / "resume.log"), 0) << read_text(dir / "resume.log");
   const std::size_t problems = test::read_csv(f.reference() / "icp_p2l" / "estimates.csv").size();
   EXPECT_NE(read_text(dir / "resume.log").find("resuming, " + std::to_string(problems) + "/" + std::to_string(problems)), std::string::npos);
-  ASSERT_EQ(files_under(out), files_under(f.reference()));
-  for (const std::string& file : files_under(f.reference())) {
+  ASSERT_EQ(test::files_under(out), test::files_under(f.reference()));
+  for (const std::string& file : test::files_under(f.reference())) {
     if (fs::path(file).filename() != "estimates.csv") {
       EXPECT_EQ(read_text(out / file), read_text(f.reference() / file)) << file;
     }

@@ -155,18 +155,10 @@ void expect_refused(const std::function<void()>& call, const std::string& fragme
   EXPECT_FALSE(fs::exists(out)) << fragment;
 }
 
-// Every regular file under `root`, relative, sorted.
-std::vector<std::string> files_under(const fs::path& root) {
-  std::vector<std::string> out;
-  for (const auto& e : fs::recursive_directory_iterator(root))
-    if (e.is_regular_file()) out.push_back(fs::relative(e.path(), root).string());
-  std::sort(out.begin(), out.end());
-  return out;
-}
 
 // The same file list and the same bytes in every file.
 void expect_identical_trees(const fs::path& expected, const fs::path& actual) {
-  const std::vector<std::string> a = files_under(expected), b = files_under(actual);
+  const std::vector<std::string> a = test::files_under(expected), b = test::files_under(actual);
   ASSERT_EQ(a, b) << expected << " vs " << actual;
   for (const std::string& f : a) EXPECT_TRUE(read_text(expected / f) == read_text(actual / f)) << f << " differs";
 }

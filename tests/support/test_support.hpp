@@ -36,6 +36,9 @@ using Bytes = std::vector<std::uint8_t>;
 /// Writes `text` byte for byte (binary mode).
 void write_text(const std::filesystem::path& path, const std::string& text);
 
+/// Every regular file under `root` (hidden ones included) as sorted relative paths.
+[[nodiscard]] std::vector<std::string> files_under(const std::filesystem::path& root);
+
 /// The exit code of a command line (-1 if it did not exit normally) and its output.
 struct RunResult {
   int code = -1;
