@@ -2,12 +2,8 @@
 // (nanoflann pattern: the data stays where it is, an adaptor exposes it). All distances are
 // squared Euclidean.
 //
-// Ties: nanoflann 1.4 keeps a leaf point only if it is strictly closer than the current worst
-// result, and prunes a node when its incrementally summed (rounded) box distance exceeds the
-// worst, so equal-distance points would be kept in tree order or lost to rounding. Our result
-// sets report a search bound slightly above the true worst (relative 1e-9, far above the few
-// ulps of rounding in nanoflann's sums) and order by (distance, index), so among equal
-// distances the lower index always wins, independent of tree layout.
+// Ties: the result sets of tie_knn.hpp (search bound with a little slack, (distance, index)
+// order), so among equal distances the lower index always wins, independent of tree layout.
 //
 // Layout: after nanoflann builds its index permutation, the tree keeps its own copy of the points
 // in leaf order and points the permutation at that copy (identity), so a leaf scan reads
@@ -23,9 +19,14 @@
 
 #include <nanoflann.hpp>
 
+#include "tie_knn.hpp"
+
 namespace synthreg::reg {
 
 namespace {
+
+using detail::search_bound;
+using detail::TieKnnResult;
 
 struct PointsAdaptor {
   const std::vector<Vec3d>* points;
@@ -41,58 +42,6 @@ struct PointsAdaptor {
 
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, PointsAdaptor>, PointsAdaptor,
                                                  3, std::size_t>;
-
-/// A bound a little above `d` so that no point at exactly distance `d` is pruned by rounding:
-/// max(nextafter(d), d·(1 + 1e-9)). For a normal d the scaled value is the larger (1e-9 is far
-/// above one ulp), so libm's nextafter, a call on nanoflann's innermost path, is only needed for
-/// 0, subnormals, infinity and NaN.
-double search_bound(double d) {
-  const double scaled = d * (1.0 + 1e-9);
-  return scaled > d ? scaled : std::nextafter(d, std::numeric_limits<double>::infinity());
-}
-
-/// (distance, index)-ordered bounded result set; `indices` and `dists` hold `capacity` entries.
-/// `original` maps the tree's leaf slots to the caller's indices. With `max_squared_distance` the
-/// search starts with its search_bound, so only points within it (up to that bound's relative
-/// 1e-9) are reported: nanoflann adds a leaf point only below worstDist().
-class TieKnnResult {
- public:
-  TieKnnResult(std::size_t capacity, std::size_t* indices, double* dists, const std::size_t* original,
-               double max_squared_distance = std::numeric_limits<double>::max())
-      : capacity_(capacity),
-        indices_(indices),
-        dists_(dists),
-        original_(original),
-        bound_(max_squared_distance == std::numeric_limits<double>::max() ? max_squared_distance
-                                                                          : search_bound(max_squared_distance)) {}
-  [[nodiscard]] std::size_t size() const { return count_; }
-  [[nodiscard]] bool full() const { return count_ == capacity_; }
-  bool addPoint(double dist, std::size_t slot) {
-    const std::size_t index = original_[slot];
-    if (full() && !less(dist, index, dists_[capacity_ - 1], indices_[capacity_ - 1])) return true;
-    std::size_t i = count_ < capacity_ ? count_ : capacity_ - 1;
-    while (i > 0 && less(dist, index, dists_[i - 1], indices_[i - 1])) {
-      dists_[i] = dists_[i - 1];
-      indices_[i] = indices_[i - 1];
-      --i;
-    }
-    dists_[i] = dist;
-    indices_[i] = index;
-    if (count_ < capacity_) ++count_;
-    if (full()) bound_ = search_bound(dists_[capacity_ - 1]);  // nanoflann asks for it at every node and leaf
-    return true;
-  }
-  [[nodiscard]] double worstDist() const { return bound_; }
-
- private:
-  static bool less(double d0, std::size_t i0, double d1, std::size_t i1) { return d0 < d1 || (d0 == d1 && i0 < i1); }
-  std::size_t capacity_;
-  std::size_t* indices_;
-  double* dists_;
-  const std::size_t* original_;
-  std::size_t count_ = 0;
-  double bound_;  ///< search_bound of the worst kept once full, before that of the maximum distance
-};
 
 /// Every point with squared distance <= radius (inclusive, unlike nanoflann's strict `<`).
 class InclusiveRadiusResult {
@@ -177,6 +126,25 @@ std::size_t KdTree::knn_within(const Vec3d& query, std::size_t k, double max_squ
   TieKnnResult result(k, indices, squared_distances, impl_->original.data(), max_squared_distance);
   impl_->tree.findNeighbors(result, query.data(), nanoflann::SearchParams());
   return result.size();
+}
+
+std::size_t KdTree::hybrid(const Vec3d& query, double squared_radius, std::size_t k, std::size_t* indices,
+                          double* squared_distances) const {
+  // The bounded k-nearest result set inserts in O(k); for large k collecting and sorting the
+  // whole radius is cheaper. Both give radius()'s first k: (distance, index) order, inclusive.
+  constexpr std::size_t kLargeK = 256;
+  if (k > kLargeK) {
+    thread_local std::vector<std::size_t> all;
+    thread_local std::vector<double> all_d2;
+    radius(query, squared_radius, all, all_d2);
+    const std::size_t n = std::min(k, all.size());
+    std::copy_n(all.begin(), n, indices);
+    std::copy_n(all_d2.begin(), n, squared_distances);
+    return n;
+  }
+  std::size_t n = knn_within(query, k, squared_radius, indices, squared_distances);
+  while (n > 0 && !(squared_distances[n - 1] <= squared_radius)) --n;  // knn_within's slack
+  return n;
 }
 
 void KdTree::radius(const Vec3d& query, double squared_radius, std::vector<std::size_t>& indices,

@@ -110,6 +110,33 @@ TEST(RegKdTree, RadiusMatchesBruteForceInclusive) {
   EXPECT_EQ(idx.size(), 2u);
 }
 
+TEST(RegKdTree, HybridIsTheFirstKOfTheRadiusSearch) {
+  // Open3D's hybrid search, both ways it is found: the bounded k-nearest (k <= 256) and the
+  // sorted radius search (larger k); with points exactly on the sphere and duplicates.
+  auto points = random_points(3000, 21);
+  points.emplace_back(0.3, 0.0, 0.0);  // exactly 0.3 from the origin query
+  points.emplace_back(0.0, -0.3, 0.0);
+  const KdTree tree(points);
+  auto qs = queries(points, 23);
+  qs.emplace_back(0.0, 0.0, 0.0);
+  for (double r : {0.05, 0.3, 0.6})
+    for (std::size_t k : {1u, 10u, 100u, 257u, 5000u}) {
+      std::vector<std::size_t> idx(k);
+      std::vector<double> d(k);
+      for (const Vec3d& q : qs) {
+        auto truth = brute(points, q);
+        truth.erase(std::remove_if(truth.begin(), truth.end(), [&](const auto& e) { return e.first > r * r; }),
+                    truth.end());
+        const std::size_t n = tree.hybrid(q, r * r, k, idx.data(), d.data());
+        ASSERT_EQ(n, std::min(k, truth.size())) << "r " << r << " k " << k;
+        for (std::size_t j = 0; j < n; ++j) {
+          EXPECT_EQ(idx[j], truth[j].second);
+          EXPECT_EQ(d[j], truth[j].first);
+        }
+      }
+    }
+}
+
 TEST(RegKdTree, EmptyTree) {
   const std::vector<Vec3d> none;
   const KdTree tree(none);
