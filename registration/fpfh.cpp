@@ -9,6 +9,7 @@
 #include <utility>
 
 #include <Eigen/Eigenvalues>
+#include <nanoflann.hpp>
 
 #include "method_common.hpp"
 #include "synthreg/error.hpp"
@@ -16,6 +17,7 @@
 #include "synthreg/registration/kdtree.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/solver.hpp"
+#include "tie_knn.hpp"
 
 namespace synthreg::reg {
 
@@ -32,36 +34,45 @@ void check_inputs(const Cloud& cloud, const FpfhOptions& options, const char* wh
 }
 
 /// Every point's neighbours as the hybrid search returns them: at most `max_nn` (the point
-/// itself included in that count), nearest first, stored with the point itself left out, in
-/// CSR form (point i's are [offset[i], offset[i + 1])). Filled per fixed chunk in parallel, then
-/// joined in chunk order.
+/// itself included in that count), nearest first, stored with the point itself left out. Kept in
+/// the fixed chunks of for_each_chunk, each in CSR form and filled by one task, so nothing is
+/// joined or copied afterwards (on a 2-core VM the copies and page faults of one joined array
+/// cost as much as the searches).
 struct Neighbourhoods {
-  std::vector<std::size_t> offset;
-  std::vector<std::uint32_t> index;
-  std::vector<double> squared;
-  [[nodiscard]] std::uint32_t count(std::size_t i) const { return static_cast<std::uint32_t>(offset[i + 1] - offset[i]); }
+  struct Part {
+    std::vector<std::uint32_t> offset{0};  ///< the chunk's k-th point: [offset[k], offset[k + 1])
+    std::vector<std::uint32_t> index;
+    std::vector<double> squared;
+  };
+  std::vector<Part> parts;
+  struct List {
+    const std::uint32_t* index;
+    const double* squared;
+    std::size_t count;
+  };
+  [[nodiscard]] List of(std::size_t i) const {
+    const Part& p = parts[i / kChunkSize];
+    const std::size_t k = i % kChunkSize;
+    return {p.index.data() + p.offset[k], p.squared.data() + p.offset[k], p.offset[k + 1] - p.offset[k]};
+  }
 };
 
 Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const FpfhOptions& options) {
   const std::size_t n = cloud.size();
   const std::size_t cap = static_cast<std::size_t>(options.max_nn);
   const double r2 = options.radius * options.radius;
-  struct Part {
-    std::size_t begin = 0;
-    std::vector<std::size_t> count;
-    std::vector<std::uint32_t> index;
-    std::vector<double> squared;
-  };
-  std::vector<Part> parts((n + kChunkSize - 1) / kChunkSize);
+  Neighbourhoods nb;
+  nb.parts.resize((n + kChunkSize - 1) / kChunkSize);
   for_each_chunk(n, options.threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
-    Part& part = parts[chunk];
-    part.begin = begin;
-    std::vector<std::size_t> idx;
-    std::vector<double> d2;
+    Neighbourhoods::Part& part = nb.parts[chunk];
+    std::vector<std::size_t> idx(cap);
+    std::vector<double> d2(cap);
+    part.offset.reserve(end - begin + 1);
+    part.index.reserve((end - begin) * std::min<std::size_t>(cap, 128));
+    part.squared.reserve((end - begin) * std::min<std::size_t>(cap, 128));
     for (std::size_t i = begin; i < end; ++i) {
-      tree.radius(cloud.points[i], r2, idx, d2);
-      const std::size_t kept = std::min(idx.size(), cap);
-      std::size_t c = 0;
+      const std::size_t kept = tree.hybrid(cloud.points[i], r2, cap, idx.data(), d2.data());
+      const std::size_t first = part.index.size();
       bool self_skipped = false;
       for (std::size_t k = 0; k < kept; ++k) {
         // Open3D drops the first hit as the point itself; we drop the point itself by index
@@ -72,24 +83,15 @@ Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const
         }
         part.index.push_back(static_cast<std::uint32_t>(idx[k]));
         part.squared.push_back(d2[k]);
-        ++c;
       }
       // The point itself beyond the max_nn nearest (duplicates): Open3D still drops one entry.
-      if (!self_skipped && c > 0) {
+      if (!self_skipped && part.index.size() > first) {
         part.index.pop_back();
         part.squared.pop_back();
-        --c;
       }
-      part.count.push_back(c);
+      part.offset.push_back(static_cast<std::uint32_t>(part.index.size()));
     }
   });
-  Neighbourhoods nb;
-  nb.offset.assign(n + 1, 0);
-  for (const Part& part : parts) {
-    for (std::size_t k = 0; k < part.count.size(); ++k) nb.offset[part.begin + k + 1] = nb.offset[part.begin + k] + part.count[k];
-    nb.index.insert(nb.index.end(), part.index.begin(), part.index.end());
-    nb.squared.insert(nb.squared.end(), part.squared.begin(), part.squared.end());
-  }
   return nb;
 }
 
@@ -105,11 +107,11 @@ std::vector<Fpfh> spfh_of(const Cloud& cloud, const Neighbourhoods& nb, int thre
     for (std::size_t i = begin; i < end; ++i) {
       Fpfh& h = spfh[i];
       h.fill(0.0);
-      const std::uint32_t c = nb.count(i);
-      if (c == 0) continue;
-      const double increment = 100.0 / static_cast<double>(c);
-      for (std::size_t k = nb.offset[i]; k < nb.offset[i + 1]; ++k) {
-        const std::size_t j = nb.index[k];
+      const Neighbourhoods::List list = nb.of(i);
+      if (list.count == 0) continue;
+      const double increment = 100.0 / static_cast<double>(list.count);
+      for (std::size_t k = 0; k < list.count; ++k) {
+        const std::size_t j = list.index[k];
         const std::array<double, 4> f = fpfh_pair_feature(cloud.points[i], cloud.normals[i], cloud.points[j], cloud.normals[j]);
         h[static_cast<std::size_t>(bin_of(f[0], -M_PI, M_PI))] += increment;
         h[static_cast<std::size_t>(11 + bin_of(f[1], -1.0, 1.0))] += increment;
@@ -134,7 +136,10 @@ std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const 
   double phi = c1;
   // The same test as Open3D (angles, not cosines), so that near-ties resolve the same way: at
   // |c1| = |c2| with c1 = c2 the two choices give φ of opposite signs.
-  if (std::acos(std::abs(c1)) > std::acos(std::abs(c2))) {
+  // acos is decreasing with a slope of magnitude >= 1, so for |c2| − |c1| > 1e-14 (far above
+  // the rounding of two libm acos values, < 1e-15) the angle test is decided without them.
+  const double a1 = std::abs(c1), a2 = std::abs(c2);
+  if (a2 - a1 > 1e-14 || (a1 < a2 && std::acos(a1) > std::acos(a2))) {
     u = &n2;
     other = &n1;
     d = -d;
@@ -166,23 +171,28 @@ std::vector<Fpfh> compute_fpfh(const Cloud& cloud, const FpfhOptions& options) {
   const KdTree tree(cloud.points);
   const Neighbourhoods nb = find_neighbourhoods(cloud, tree, options);
   const std::vector<Fpfh> spfh = spfh_of(cloud, nb, options.threads);
+  std::vector<std::array<double, 3>> totals(n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhBins); ++b) totals[i][b / 11] += spfh[i][b];
   for_each_chunk(n, options.threads, [&](std::size_t, std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       Fpfh& h = fpfh[i];
       h.fill(0.0);
-      if (nb.count(i) == 0) continue;
+      const Neighbourhoods::List list = nb.of(i);
+      if (list.count == 0) continue;
       // Rusu 2009 eq. (4): FPFH(p) = SPFH(p) + (1/k) Σ SPFH(p_k) / ω_k, here with ω_k = d_k² and
       // the weighted sum re-normalised to 100 per sub-histogram instead of the 1/k factor.
+      // Per neighbour: w = 1 / d², h += w · SPFH (independent across bins, so it vectorises) and
+      // each sub-histogram's total += w · (that SPFH sub-histogram's own total, computed once).
       double sum[3] = {0.0, 0.0, 0.0};
-      for (std::size_t k = nb.offset[i]; k < nb.offset[i + 1]; ++k) {
-        const double d2 = nb.squared[k];
+      for (std::size_t k = 0; k < list.count; ++k) {
+        const double d2 = list.squared[k];
         if (d2 == 0.0) continue;
-        const Fpfh& s = spfh[nb.index[k]];
-        for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhBins); ++b) {
-          const double value = s[b] / d2;
-          sum[b / 11] += value;
-          h[b] += value;
-        }
+        const double w = 1.0 / d2;
+        const std::size_t j = list.index[k];
+        const Fpfh& s = spfh[j];
+        for (std::size_t b = 0; b < static_cast<std::size_t>(kFpfhBins); ++b) h[b] += s[b] * w;
+        for (std::size_t t = 0; t < 3; ++t) sum[t] += totals[j][t] * w;
       }
       for (double& s : sum)
         if (s != 0.0) s = 100.0 / s;
@@ -201,15 +211,14 @@ void estimate_normals_radius(Cloud& cloud, double radius, int max_nn, const Vec3
   const double r2 = radius * radius;
   const std::size_t cap = static_cast<std::size_t>(max_nn);
   for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    std::vector<std::size_t> idx;
-    std::vector<double> d2;
+    std::vector<std::size_t> idx(cap);
+    std::vector<double> d2(cap);
     for (std::size_t i = begin; i < end; ++i) {
       const Vec3d& p = cloud.points[i];
       Vec3d to_view = viewpoint - p;
       const double view_norm = to_view.norm();
       to_view = view_norm > 0.0 ? Vec3d(to_view / view_norm) : Vec3d(Vec3d::UnitZ());
-      tree.radius(p, r2, idx, d2);
-      const std::size_t k = std::min(idx.size(), cap);
+      const std::size_t k = tree.hybrid(p, r2, cap, idx.data(), d2.data());
       Vec3d normal = to_view;
       if (k >= 3) {
         Vec3d mean = Vec3d::Zero();
@@ -276,34 +285,61 @@ std::string prepare_feature_pair(const Cloud& source_in, const Cloud& target_in,
 
 namespace {
 
-/// Index of the nearest of `candidates` to `query` (squared L2 with partial-distance early exit:
-/// a candidate is dropped as soon as its running sum exceeds the best; exact, ties to the lower index).
-std::uint32_t nearest_descriptor(const Fpfh& query, const std::vector<Fpfh>& candidates) {
-  double best = std::numeric_limits<double>::infinity();
-  std::uint32_t best_index = 0;
-  for (std::size_t j = 0; j < candidates.size(); ++j) {
-    const Fpfh& c = candidates[j];
-    double sum = 0.0;
-    std::size_t b = 0;
-    for (; b < static_cast<std::size_t>(kFpfhBins); b += 11) {
-      for (std::size_t e = b; e < b + 11; ++e) {
-        const double d = query[e] - c[e];
-        sum += d * d;
-      }
-      if (sum >= best) break;
-    }
-    if (b >= static_cast<std::size_t>(kFpfhBins) && sum < best) {
-      best = sum;
-      best_index = static_cast<std::uint32_t>(j);
-    }
+/// nanoflann's view of a list of descriptors.
+struct DescriptorAdaptor {
+  const std::vector<Fpfh>* rows;
+  [[nodiscard]] std::size_t kdtree_get_point_count() const { return rows->size(); }
+  [[nodiscard]] double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*rows)[i][dim]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox& /*bb*/) const {
+    return false;
   }
-  return best_index;
-}
+};
+
+using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Adaptor<double, DescriptorAdaptor>,
+                                                            DescriptorAdaptor, kFpfhBins, std::size_t>;
+
+/// An exact KD-tree over 33-D descriptors (Open3D searches FLANN's exact single KD-tree for the
+/// same purpose), with KdTree's layout (its own copy of the rows in leaf order) and tie rule
+/// (tie_knn.hpp: the lower index wins). Built once, queried from several threads; never moved
+/// (nanoflann keeps a reference to the adaptor).
+class DescriptorTree {
+ public:
+  explicit DescriptorTree(const std::vector<Fpfh>& rows)
+      : adaptor_{&rows}, index_(kFpfhBins, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {
+    index_.buildIndex();
+    original_.assign(index_.vAcc.begin(), index_.vAcc.end());
+    leaf_rows_.resize(rows.size());
+    for (std::size_t slot = 0; slot < original_.size(); ++slot) leaf_rows_[slot] = rows[original_[slot]];
+    for (std::size_t slot = 0; slot < index_.vAcc.size(); ++slot) index_.vAcc[slot] = slot;
+    adaptor_.rows = &leaf_rows_;
+  }
+  DescriptorTree(const DescriptorTree&) = delete;
+  DescriptorTree& operator=(const DescriptorTree&) = delete;
+
+  /// Index of the row nearest to `query` (squared L2; exact; ties to the lower index). Rows must
+  /// not be empty.
+  [[nodiscard]] std::uint32_t nearest(const Fpfh& query) const {
+    std::size_t index = 0;
+    double squared = 0.0;
+    detail::TieKnnResult result(1, &index, &squared, original_.data());
+    index_.findNeighbors(result, query.data(), nanoflann::SearchParams());
+    return static_cast<std::uint32_t>(index);
+  }
+
+ private:
+  static constexpr std::size_t kLeafSize = 16;
+  std::vector<Fpfh> leaf_rows_;
+  std::vector<std::size_t> original_;  ///< leaf slot → row index
+  DescriptorAdaptor adaptor_;
+  DescriptorIndex index_;
+};
 
 std::vector<std::uint32_t> nearest_all(const std::vector<Fpfh>& queries, const std::vector<Fpfh>& candidates, int threads) {
   std::vector<std::uint32_t> nearest(queries.size(), 0);
+  const DescriptorTree tree(candidates);
   for_each_chunk(queries.size(), threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) nearest[i] = nearest_descriptor(queries[i], candidates);
+    for (std::size_t i = begin; i < end; ++i) nearest[i] = tree.nearest(queries[i]);
   });
   return nearest;
 }
@@ -315,10 +351,21 @@ std::vector<FeatureMatch> match_features(const std::vector<Fpfh>& source, const 
   std::vector<FeatureMatch> matches;
   if (source.empty() || target.empty()) return matches;
   const std::vector<std::uint32_t> forward = nearest_all(source, target, threads);
-  std::vector<std::uint32_t> backward;
-  if (mutual) backward = nearest_all(target, source, threads);
-  for (std::size_t i = 0; i < source.size(); ++i)
-    if (!mutual || backward[forward[i]] == i) matches.emplace_back(static_cast<std::uint32_t>(i), forward[i]);
+  if (!mutual) {
+    for (std::size_t i = 0; i < source.size(); ++i) matches.emplace_back(static_cast<std::uint32_t>(i), forward[i]);
+    return matches;
+  }
+  // The way back is needed only from the target points some source point chose.
+  std::vector<std::uint32_t> chosen(forward);
+  std::sort(chosen.begin(), chosen.end());
+  chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+  std::vector<Fpfh> chosen_features(chosen.size());
+  for (std::size_t c = 0; c < chosen.size(); ++c) chosen_features[c] = target[chosen[c]];
+  const std::vector<std::uint32_t> back = nearest_all(chosen_features, source, threads);
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const auto c = static_cast<std::size_t>(std::lower_bound(chosen.begin(), chosen.end(), forward[i]) - chosen.begin());
+    if (back[c] == i) matches.emplace_back(static_cast<std::uint32_t>(i), forward[i]);
+  }
   return matches;
 }
 

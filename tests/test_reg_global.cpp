@@ -12,6 +12,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <random>
 #include <set>
@@ -157,6 +158,56 @@ TEST_F(RegGlobal, FpfhEqualsOpen3dOnARoomView) {
   EXPECT_LT(radius.worst_raw, 1e-9);
   std::printf("[ measured ] FPFH vs Open3D (0.25 m, no max_nn): max |Δ| %.2e (bins), %zu descriptors differ by > 1e-9\n",
               radius.worst_raw, radius.differing);
+}
+
+/// Brute-force nearest descriptor: squared L2 summed bin by bin, ties to the lower index.
+std::uint32_t brute_nearest(const Fpfh& q, const std::vector<Fpfh>& rows) {
+  double best = std::numeric_limits<double>::infinity();
+  std::uint32_t at = 0;
+  for (std::size_t j = 0; j < rows.size(); ++j) {
+    double d = 0.0;
+    for (std::size_t b = 0; b < q.size(); ++b) d += (q[b] - rows[j][b]) * (q[b] - rows[j][b]);
+    if (d < best) best = d, at = static_cast<std::uint32_t>(j);
+  }
+  return at;
+}
+
+// match_features (a KD-tree over the 33-D descriptors) against brute force, forward and mutual,
+// on two real room views and on a set with planted ties (duplicate rows, equidistant rows, zero
+// descriptors), at 1 and 2 threads.
+TEST_F(RegGlobal, FeatureMatchingEqualsBruteForce) {
+  const std::vector<Fpfh> fs = compute_fpfh(feature_view(0)), ft = compute_fpfh(feature_view(1));
+  ASSERT_GT(fs.size(), 500u);
+  ASSERT_GT(ft.size(), 500u);
+  std::vector<Fpfh> ts(40), tt(30);
+  for (std::size_t i = 0; i < ts.size(); ++i) {
+    ts[i].fill(0.0);
+    ts[i][i % 33] = 100.0;  // on an axis: equidistant from the target rows on the other axes
+    if (i % 5 == 0) ts[i].fill(0.0);
+  }
+  for (std::size_t j = 0; j < tt.size(); ++j) {
+    tt[j].fill(0.0);
+    tt[j][(j * 7) % 33] = 100.0;
+    if (j % 4 == 0) tt[j] = tt[j / 2];  // duplicates: the lower index must win
+    if (j == 29) tt[j].fill(0.0);
+  }
+  using Rows = const std::vector<Fpfh>*;
+  for (const auto& [source, target] : {std::pair<Rows, Rows>{&fs, &ft}, std::pair<Rows, Rows>{&ts, &tt}}) {
+    std::vector<FeatureMatch> forward, mutual;
+    for (std::size_t i = 0; i < source->size(); ++i) {
+      const std::uint32_t j = brute_nearest((*source)[i], *target);
+      forward.emplace_back(static_cast<std::uint32_t>(i), j);
+      if (brute_nearest((*target)[j], *source) == i) mutual.emplace_back(static_cast<std::uint32_t>(i), j);
+    }
+    EXPECT_GT(mutual.size(), 0u);
+    EXPECT_LT(mutual.size(), forward.size());
+    for (int threads : {1, 2}) {
+      EXPECT_EQ(match_features(*source, *target, false, threads), forward) << source->size() << " rows, " << threads << " threads";
+      EXPECT_EQ(match_features(*source, *target, true, threads), mutual) << source->size() << " rows, " << threads << " threads";
+    }
+  }
+  EXPECT_TRUE(match_features({}, ft, true).empty());
+  EXPECT_TRUE(match_features(fs, {}, false).empty());
 }
 
 // Rigid invariance on a cloud without exact ties: a bumpy surface z = 0.15 sin(3x) cos(2y), jittered
