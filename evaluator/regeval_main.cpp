@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/allocator.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/eval/evaluate.hpp"
 #include "synthreg/eval/report.hpp"
@@ -56,6 +57,7 @@ int merge_main(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  synthreg::keep_freed_memory();
   synthreg::install_interrupt_handlers();
   if (argc > 1 && std::string(argv[1]) == "merge") return merge_main(argc - 1, argv + 1);
   CLI::App app{"regeval: score registration / depth-refinement results against a synthgen dataset's exact ground truth.\n"

@@ -8,6 +8,7 @@
 #include "synthreg/error.hpp"
 #include "synthreg/generator/generate.hpp"
 #include "synthreg/generator/shard.hpp"
+#include "synthreg/allocator.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/shard.hpp"
 
@@ -87,6 +88,7 @@ int merge_main(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  synthreg::keep_freed_memory();
   synthreg::install_interrupt_handlers();
   if (argc > 1 && std::string(argv[1]) == "merge") return merge_main(argc - 1, argv + 1);
   CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1).\n"

@@ -26,6 +26,7 @@
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/image_io.hpp"
+#include "synthreg/allocator.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
@@ -313,6 +314,7 @@ enum class Plan { fresh, resume, finished };
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   install_interrupt_handlers();
   CLI::App app{"regrun: run registration methods over a dataset's problems and write results/<method>/ "
                "(estimates.csv, iterations.csv, method.json; trajectory.txt and fused.ply with --multiview, depth/ with --refine-depth)."};
