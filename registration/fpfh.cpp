@@ -299,19 +299,17 @@ struct DescriptorAdaptor {
 using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Adaptor<double, DescriptorAdaptor>,
                                                             DescriptorAdaptor, kFpfhBins, std::size_t>;
 
-/// An exact KD-tree over 33-D descriptors (Open3D searches FLANN's exact single KD-tree for the
-/// same purpose), with KdTree's layout (its own copy of the rows in leaf order) and tie rule
+/// An exact KD-tree over 33-D descriptors (Open3D searches nanoflann's exact single KD-tree for
+/// the same purpose), with KdTree's layout (its own copy of the rows in leaf order) and tie rule
 /// (tie_knn.hpp: the lower index wins). Built once, queried from several threads; never moved
 /// (nanoflann keeps a reference to the adaptor).
 class DescriptorTree {
  public:
   explicit DescriptorTree(const std::vector<Fpfh>& rows)
       : adaptor_{&rows}, index_(kFpfhBins, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {
+    if (rows.empty()) return;
     index_.buildIndex();
-    original_.assign(index_.vAcc.begin(), index_.vAcc.end());
-    leaf_rows_.resize(rows.size());
-    for (std::size_t slot = 0; slot < original_.size(); ++slot) leaf_rows_[slot] = rows[original_[slot]];
-    for (std::size_t slot = 0; slot < index_.vAcc.size(); ++slot) index_.vAcc[slot] = slot;
+    detail::to_leaf_order(index_, rows, leaf_rows_, original_);
     adaptor_.rows = &leaf_rows_;
   }
   DescriptorTree(const DescriptorTree&) = delete;

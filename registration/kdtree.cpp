@@ -79,12 +79,7 @@ struct KdTree::Impl {
         tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf_size)))) {
     if (points.empty()) return;
     tree.buildIndex();
-    // nanoflann's permutation vAcc lists the caller's indices in leaf order; copy the points in
-    // that order and make the permutation the identity over the copy.
-    original.assign(tree.vAcc.begin(), tree.vAcc.end());
-    leaf_points.resize(points.size());
-    for (std::size_t slot = 0; slot < original.size(); ++slot) leaf_points[slot] = points[original[slot]];
-    for (std::size_t slot = 0; slot < tree.vAcc.size(); ++slot) tree.vAcc[slot] = slot;
+    detail::to_leaf_order(tree, points, leaf_points, original);
     adaptor.points = &leaf_points;
   }
 };

@@ -1,5 +1,6 @@
 #pragma once
-// nanoflann result sets with our tie rule, shared by the 3-D KdTree and the FPFH descriptor tree.
+// What the 3-D KdTree and the FPFH descriptor tree share on top of nanoflann: the result sets
+// with our tie rule, and the leaf-order copy of the rows.
 //
 // nanoflann 1.4 keeps a leaf point only if it is strictly closer than the current worst result,
 // and prunes a node when its incrementally summed (rounded) box distance exceeds the worst, so
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <cstddef>
 #include <limits>
+#include <vector>
 
 namespace synthreg::reg::detail {
 
@@ -64,5 +66,18 @@ class TieKnnResult {
   std::size_t count_ = 0;
   double bound_;  ///< search_bound of the worst kept once full, before that of the maximum distance
 };
+
+/// After index.buildIndex() over `rows`: copies the rows into `leaf_rows` in nanoflann's leaf
+/// order, keeps that permutation in `original` (leaf slot → the caller's index) and makes the
+/// index's own permutation the identity, so that leaf scans read contiguous memory once the
+/// caller points its adaptor at `leaf_rows`. The result sets above map slots back through
+/// `original`; distances are those of the same coordinates, so every answer is unchanged.
+template <class Index, class Row>
+void to_leaf_order(Index& index, const std::vector<Row>& rows, std::vector<Row>& leaf_rows, std::vector<std::size_t>& original) {
+  original.assign(index.vAcc.begin(), index.vAcc.end());
+  leaf_rows.resize(rows.size());
+  for (std::size_t slot = 0; slot < original.size(); ++slot) leaf_rows[slot] = rows[original[slot]];
+  for (std::size_t slot = 0; slot < index.vAcc.size(); ++slot) index.vAcc[slot] = slot;
+}
 
 }  // namespace synthreg::reg::detail
