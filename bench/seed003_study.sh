@@ -3,19 +3,21 @@
 # (ICP point-to-point, point-to-plane, multi-scale ICP, FPFH + RANSAC, FGR) plus ours (GICP, IKCP
 # K = 10, and the global + local pipelines the seed's limitations section recommends) on the bundled
 # room and tabletop under each SENSOR, thesis protocol (misplacements up to 60° and 0.5 m per axis).
-# usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]
+# usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS] [THREADS]
 #   SENSORS  comma-separated (default ideal,kinect_v1); PROBLEMS per dataset, the first of
-#   problems.csv (default 24); VIEWS ring views at 320x240 (default 12). Pairs with overlap >= 0.3,
-#   2 misplacements per pair, seed 3003 (no method was tuned on it).
+#   problems.csv (default 24); VIEWS ring views at 320x240 (default 12); THREADS regrun --threads
+#   (default 0 = all). Pairs with overlap >= 0.3, 2 misplacements per pair, seed 3003 (no method
+#   was tuned on it).
 # Writes the datasets WORK_DIR/<scene>_<sensor>/ (the folder name is the report's column label)
 # and their results WORK_DIR/results/<scene>_<sensor>/, then scores everything with one regeval call
 # over those results folders (datasets as columns: the seed's table layout) into WORK_DIR/report.
 set -euo pipefail
-BUILD=${1:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]}
-WORK=${2:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS]}
+BUILD=${1:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS] [THREADS]}
+WORK=${2:?usage: bench/seed003_study.sh BUILD_DIR WORK_DIR [SENSORS] [PROBLEMS] [VIEWS] [THREADS]}
 SENSORS=${3:-ideal,kinect_v1}
 PROBLEMS=${4:-24}
 VIEWS=${5:-12}
+THREADS=${6:-0}
 METHODS=icp_p2p,icp_p2l,multiscale_icp,ransac,fgr,gicp,ikcp_k10,ransac+icp_p2l,fgr+icp_p2l
 mkdir -p "$WORK"
 results=()
@@ -39,7 +41,7 @@ for scene in room tabletop; do
     IFS=, read -ra list <<< "$METHODS"
     for m in "${list[@]}"; do params+=(--param "$m.preprocess.voxel_size=$voxel"); done
     start=$(date +%s)
-    "$BUILD/registration/regrun" "$ds" --methods "$METHODS" "${params[@]}" --timeout 120 -q -o "$res"
+    "$BUILD/registration/regrun" "$ds" --methods "$METHODS" "${params[@]}" --timeout 120 --threads "$THREADS" -q -o "$res"
     echo "== ${scene}_${sensor}: $(grep -vc '^#\|^id,' "$ds/problems.csv") problems, regrun $(( $(date +%s) - start )) s"
     results+=("$res")
   done
