@@ -59,7 +59,7 @@ struct Neighbourhoods {
 
 Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const FpfhOptions& options) {
   const std::size_t n = cloud.size();
-  const std::size_t cap = static_cast<std::size_t>(options.max_nn);
+  const std::size_t cap = std::min(static_cast<std::size_t>(options.max_nn), n);  // never more than n found
   const double r2 = options.radius * options.radius;
   Neighbourhoods nb;
   nb.parts.resize((n + kChunkSize - 1) / kChunkSize);
@@ -136,10 +136,11 @@ std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const 
   double phi = c1;
   // The same test as Open3D (angles, not cosines), so that near-ties resolve the same way: at
   // |c1| = |c2| with c1 = c2 the two choices give φ of opposite signs.
-  // acos is decreasing with a slope of magnitude >= 1, so for |c2| − |c1| > 1e-14 (far above
-  // the rounding of two libm acos values, < 1e-15) the angle test is decided without them.
+  // acos is decreasing with a slope of magnitude >= 1, so for |c2| <= 1 and |c2| − |c1| > 1e-14
+  // (far above the rounding of two libm acos values, < 1e-15) the angle test is decided without
+  // them; a cosine rounded above 1 keeps Open3D's NaN comparison (false).
   const double a1 = std::abs(c1), a2 = std::abs(c2);
-  if (a2 - a1 > 1e-14 || (a1 < a2 && std::acos(a1) > std::acos(a2))) {
+  if ((a2 <= 1.0 && a2 - a1 > 1e-14) || (a1 < a2 && std::acos(a1) > std::acos(a2))) {
     u = &n2;
     other = &n1;
     d = -d;
@@ -209,7 +210,7 @@ void estimate_normals_radius(Cloud& cloud, double radius, int max_nn, const Vec3
   if (n == 0) return;
   const KdTree tree(cloud.points);
   const double r2 = radius * radius;
-  const std::size_t cap = static_cast<std::size_t>(max_nn);
+  const std::size_t cap = std::min(static_cast<std::size_t>(max_nn), n);  // never more than n found
   for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
     std::vector<std::size_t> idx(cap);
     std::vector<double> d2(cap);
