@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <iostream>
 
-#include "synthreg/error.hpp"
 #include "synthreg/allocator.hpp"
+#include "synthreg/error.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/eval/evaluate.hpp"
 #include "synthreg/eval/report.hpp"

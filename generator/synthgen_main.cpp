@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <iostream>
 
+#include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/generator/generate.hpp"
 #include "synthreg/generator/shard.hpp"
-#include "synthreg/allocator.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/shard.hpp"
 

@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <string>
 #include <utility>
 
@@ -40,7 +39,7 @@ void check_inputs(const Cloud& cloud, const FpfhOptions& options, const char* wh
 /// cost as much as the searches).
 struct Neighbourhoods {
   struct Part {
-    std::vector<std::uint32_t> offset{0};  ///< the chunk's k-th point: [offset[k], offset[k + 1])
+    std::vector<std::size_t> offset{0};  ///< the chunk's k-th point: [offset[k], offset[k + 1])
     std::vector<std::uint32_t> index;
     std::vector<double> squared;
   };
@@ -59,19 +58,20 @@ struct Neighbourhoods {
 
 Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const FpfhOptions& options) {
   const std::size_t n = cloud.size();
-  const std::size_t cap = std::min(static_cast<std::size_t>(options.max_nn), n);  // never more than n found
+  const std::size_t cap = static_cast<std::size_t>(options.max_nn);
   const double r2 = options.radius * options.radius;
   Neighbourhoods nb;
   nb.parts.resize((n + kChunkSize - 1) / kChunkSize);
   for_each_chunk(n, options.threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
     Neighbourhoods::Part& part = nb.parts[chunk];
-    std::vector<std::size_t> idx(cap);
-    std::vector<double> d2(cap);
+    std::vector<std::size_t> idx;
+    std::vector<double> d2;
     part.offset.reserve(end - begin + 1);
     part.index.reserve((end - begin) * std::min<std::size_t>(cap, 128));
     part.squared.reserve((end - begin) * std::min<std::size_t>(cap, 128));
     for (std::size_t i = begin; i < end; ++i) {
-      const std::size_t kept = tree.hybrid(cloud.points[i], r2, cap, idx.data(), d2.data());
+      tree.hybrid(cloud.points[i], r2, cap, idx, d2);
+      const std::size_t kept = idx.size();
       const std::size_t first = part.index.size();
       bool self_skipped = false;
       for (std::size_t k = 0; k < kept; ++k) {
@@ -89,7 +89,7 @@ Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const
         part.index.pop_back();
         part.squared.pop_back();
       }
-      part.offset.push_back(static_cast<std::uint32_t>(part.index.size()));
+      part.offset.push_back(part.index.size());
     }
   });
   return nb;
@@ -136,11 +136,13 @@ std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const 
   double phi = c1;
   // The same test as Open3D (angles, not cosines), so that near-ties resolve the same way: at
   // |c1| = |c2| with c1 = c2 the two choices give φ of opposite signs.
-  // acos is decreasing with a slope of magnitude >= 1, so for |c2| <= 1 and |c2| − |c1| > 1e-14
-  // (far above the rounding of two libm acos values, < 1e-15) the angle test is decided without
-  // them; a cosine rounded above 1 keeps Open3D's NaN comparison (false).
+  // acos is decreasing with a slope of magnitude >= 1, so when both cosines are <= 1 and differ
+  // by more than 1e-14 (far above the error of two libm acos values, < 1e-15) the angle test is
+  // decided without them; otherwise (near-ties, a cosine rounded above 1: NaN compares false, as
+  // in Open3D) it is computed.
   const double a1 = std::abs(c1), a2 = std::abs(c2);
-  if ((a2 <= 1.0 && a2 - a1 > 1e-14) || (a1 < a2 && std::acos(a1) > std::acos(a2))) {
+  const bool far_apart = a1 <= 1.0 && a2 <= 1.0 && std::abs(a2 - a1) > 1e-14;
+  if (far_apart ? a2 > a1 : std::acos(a1) > std::acos(a2)) {
     u = &n2;
     other = &n1;
     d = -d;
@@ -210,16 +212,17 @@ void estimate_normals_radius(Cloud& cloud, double radius, int max_nn, const Vec3
   if (n == 0) return;
   const KdTree tree(cloud.points);
   const double r2 = radius * radius;
-  const std::size_t cap = std::min(static_cast<std::size_t>(max_nn), n);  // never more than n found
+  const std::size_t cap = static_cast<std::size_t>(max_nn);
   for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    std::vector<std::size_t> idx(cap);
-    std::vector<double> d2(cap);
+    std::vector<std::size_t> idx;
+    std::vector<double> d2;
     for (std::size_t i = begin; i < end; ++i) {
       const Vec3d& p = cloud.points[i];
       Vec3d to_view = viewpoint - p;
       const double view_norm = to_view.norm();
       to_view = view_norm > 0.0 ? Vec3d(to_view / view_norm) : Vec3d(Vec3d::UnitZ());
-      const std::size_t k = tree.hybrid(p, r2, cap, idx.data(), d2.data());
+      tree.hybrid(p, r2, cap, idx, d2);
+      const std::size_t k = idx.size();
       Vec3d normal = to_view;
       if (k >= 3) {
         Vec3d mean = Vec3d::Zero();
@@ -307,7 +310,9 @@ using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Adapto
 class DescriptorTree {
  public:
   explicit DescriptorTree(const std::vector<Fpfh>& rows)
-      : adaptor_{&rows}, index_(kFpfhBins, adaptor_, nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize)) {
+      : adaptor_{&rows},
+        index_(kFpfhBins, adaptor_,
+               nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     if (rows.empty()) return;
     index_.buildIndex();
     detail::to_leaf_order(index_, rows, leaf_rows_, original_);

@@ -76,7 +76,9 @@ struct KdTree::Impl {
   Tree tree;
   Impl(const std::vector<Vec3d>& points, int leaf_size)
       : adaptor{&points},
-        tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf_size)))) {
+        tree(3, adaptor,
+             nanoflann::KDTreeSingleIndexAdaptorParams(static_cast<std::size_t>(std::max(1, leaf_size)),
+                                                       nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     if (points.empty()) return;
     tree.buildIndex();
     detail::to_leaf_order(tree, points, leaf_points, original);
@@ -123,23 +125,23 @@ std::size_t KdTree::knn_within(const Vec3d& query, std::size_t k, double max_squ
   return result.size();
 }
 
-std::size_t KdTree::hybrid(const Vec3d& query, double squared_radius, std::size_t k, std::size_t* indices,
-                          double* squared_distances) const {
+void KdTree::hybrid(const Vec3d& query, double squared_radius, std::size_t k, std::vector<std::size_t>& indices,
+                    std::vector<double>& squared_distances) const {
   // The bounded k-nearest result set inserts in O(k); for large k collecting and sorting the
   // whole radius is cheaper. Both give radius()'s first k: (distance, index) order, inclusive.
   constexpr std::size_t kLargeK = 256;
   if (k > kLargeK) {
-    thread_local std::vector<std::size_t> all;
-    thread_local std::vector<double> all_d2;
-    radius(query, squared_radius, all, all_d2);
-    const std::size_t n = std::min(k, all.size());
-    std::copy_n(all.begin(), n, indices);
-    std::copy_n(all_d2.begin(), n, squared_distances);
-    return n;
+    radius(query, squared_radius, indices, squared_distances);
+    indices.resize(std::min(k, indices.size()));
+    squared_distances.resize(indices.size());
+    return;
   }
-  std::size_t n = knn_within(query, k, squared_radius, indices, squared_distances);
+  indices.resize(k);
+  squared_distances.resize(k);
+  std::size_t n = knn_within(query, k, squared_radius, indices.data(), squared_distances.data());
   while (n > 0 && !(squared_distances[n - 1] <= squared_radius)) --n;  // knn_within's slack
-  return n;
+  indices.resize(n);
+  squared_distances.resize(n);
 }
 
 void KdTree::radius(const Vec3d& query, double squared_radius, std::vector<std::size_t>& indices,

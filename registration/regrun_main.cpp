@@ -22,11 +22,11 @@
 #include <set>
 #include <thread>
 
+#include "synthreg/allocator.hpp"
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/image_io.hpp"
-#include "synthreg/allocator.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"

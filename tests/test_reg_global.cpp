@@ -173,8 +173,10 @@ std::uint32_t brute_nearest(const Fpfh& q, const std::vector<Fpfh>& rows) {
 }
 
 // match_features (a KD-tree over the 33-D descriptors) against brute force, forward and mutual,
-// on two real room views and on a set with planted ties (duplicate rows, equidistant rows, zero
-// descriptors), at 1 and 2 threads.
+// on two real room views and on a set with planted ties, at 1 and 2 threads. Ties: target rows
+// 100·e_k on distinct axes, so a zero source row is equally far (10⁴) from all of them and an
+// axis source row equally far (2·10⁴) from all but its own axis; duplicated target rows. The
+// lower index must win every tie.
 TEST_F(RegGlobal, FeatureMatchingEqualsBruteForce) {
   const std::vector<Fpfh> fs = compute_fpfh(feature_view(0)), ft = compute_fpfh(feature_view(1));
   ASSERT_GT(fs.size(), 500u);
@@ -182,14 +184,18 @@ TEST_F(RegGlobal, FeatureMatchingEqualsBruteForce) {
   std::vector<Fpfh> ts(40), tt(30);
   for (std::size_t i = 0; i < ts.size(); ++i) {
     ts[i].fill(0.0);
-    ts[i][i % 33] = 100.0;  // on an axis: equidistant from the target rows on the other axes
-    if (i % 5 == 0) ts[i].fill(0.0);
+    if (i % 5 != 0) ts[i][(i * 3) % 33] = 100.0;  // every fifth source row is zero
   }
   for (std::size_t j = 0; j < tt.size(); ++j) {
     tt[j].fill(0.0);
     tt[j][(j * 7) % 33] = 100.0;
-    if (j % 4 == 0) tt[j] = tt[j / 2];  // duplicates: the lower index must win
-    if (j == 29) tt[j].fill(0.0);
+    if (j % 4 == 0 && j > 0) tt[j] = tt[j / 2];  // duplicates of lower rows
+  }
+  {
+    // The planted ties do decide: a zero source row goes to target 0, the lowest of many at 10⁴.
+    const std::vector<FeatureMatch> m = match_features(ts, tt, false, 1);
+    EXPECT_EQ(m[0], FeatureMatch(0, 0));
+    EXPECT_EQ(m[5], FeatureMatch(5, 0));
   }
   using Rows = const std::vector<Fpfh>*;
   for (const auto& [source, target] : {std::pair<Rows, Rows>{&fs, &ft}, std::pair<Rows, Rows>{&ts, &tt}}) {

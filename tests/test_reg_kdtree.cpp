@@ -112,29 +112,38 @@ TEST(RegKdTree, RadiusMatchesBruteForceInclusive) {
 
 TEST(RegKdTree, HybridIsTheFirstKOfTheRadiusSearch) {
   // Open3D's hybrid search, both ways it is found: the bounded k-nearest (k <= 256) and the
-  // sorted radius search (larger k); with points exactly on the sphere and duplicates.
+  // sorted radius search (larger k); with duplicates, points exactly on the sphere and points
+  // just outside it, within the bounded search's 1e-9 slack (which must be cut off).
   auto points = random_points(3000, 21);
-  points.emplace_back(0.3, 0.0, 0.0);  // exactly 0.3 from the origin query
-  points.emplace_back(0.0, -0.3, 0.0);
-  const KdTree tree(points);
+  // Around (2, 2, 2), outside the random cube: two points exactly 0.5 away (d² = 0.25 exactly),
+  // two just beyond (d² = 0.25 + 1e-11: outside the radius, inside the bounded search's slack)
+  // and two inside.
+  const Vec3d centre(2.0, 2.0, 2.0);
+  for (const Vec3d& offset : {Vec3d(0.5, 0, 0), Vec3d(0, -0.5, 0), Vec3d(0, 0, 0.5 + 1e-11), Vec3d(-0.5 - 1e-11, 0, 0),
+                              Vec3d(0.1, 0, 0), Vec3d(0, 0.2, 0.1)})
+    points.push_back(centre + offset);
   auto qs = queries(points, 23);
-  qs.emplace_back(0.0, 0.0, 0.0);
-  for (double r : {0.05, 0.3, 0.6})
-    for (std::size_t k : {1u, 10u, 100u, 257u, 5000u}) {
-      std::vector<std::size_t> idx(k);
-      std::vector<double> d(k);
-      for (const Vec3d& q : qs) {
-        auto truth = brute(points, q);
-        truth.erase(std::remove_if(truth.begin(), truth.end(), [&](const auto& e) { return e.first > r * r; }),
-                    truth.end());
-        const std::size_t n = tree.hybrid(q, r * r, k, idx.data(), d.data());
-        ASSERT_EQ(n, std::min(k, truth.size())) << "r " << r << " k " << k;
-        for (std::size_t j = 0; j < n; ++j) {
-          EXPECT_EQ(idx[j], truth[j].second);
-          EXPECT_EQ(d[j], truth[j].first);
+  qs.push_back(centre);
+  for (int leaf : {1, 16}) {
+    const KdTree tree(points, leaf);
+    for (double r : {0.05, 0.3, 0.5, 0.6})
+      for (std::size_t k : {0u, 1u, 10u, 100u, 257u, 5000u}) {
+        std::vector<std::size_t> idx;
+        std::vector<double> d;
+        for (const Vec3d& q : qs) {
+          auto truth = brute(points, q);
+          truth.erase(std::remove_if(truth.begin(), truth.end(), [&](const auto& e) { return e.first > r * r; }),
+                      truth.end());
+          tree.hybrid(q, r * r, k, idx, d);
+          ASSERT_EQ(idx.size(), std::min(k, truth.size())) << "r " << r << " k " << k << " leaf " << leaf;
+          ASSERT_EQ(d.size(), idx.size());
+          for (std::size_t j = 0; j < idx.size(); ++j) {
+            EXPECT_EQ(idx[j], truth[j].second);
+            EXPECT_EQ(d[j], truth[j].first);
+          }
         }
       }
-    }
+  }
 }
 
 TEST(RegKdTree, EmptyTree) {

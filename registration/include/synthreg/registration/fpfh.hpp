@@ -89,8 +89,8 @@ struct FeaturePair {
 [[nodiscard]] std::string check_described(std::size_t described, std::size_t total, const char* which, double radius);
 
 /// Feature correspondences (source index, target index): each source point's nearest target
-/// descriptor (L2, exact; ties to the lower index; found with a KD-tree over the descriptors, the
-/// same answers as brute force), and with `mutual` only the pairs that are
+/// descriptor (L2 summed as nanoflann sums it, four bins at a time; exact; ties to the lower
+/// index; found with a KD-tree over the descriptors), and with `mutual` only the pairs that are
 /// also each other's nearest the other way (Open3D's mutual filter). Deterministic at any
 /// thread count; in source order.
 using FeatureMatch = std::pair<std::uint32_t, std::uint32_t>;

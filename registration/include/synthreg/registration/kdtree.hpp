@@ -37,10 +37,10 @@ class KdTree {
   std::size_t knn_within(const Vec3d& query, std::size_t k, double max_squared_distance, std::size_t* indices,
                          double* squared_distances) const;
   /// Open3D's hybrid search: the first (at most) k of radius()'s list, i.e. the k nearest with
-  /// squared distance <= squared_radius, sorted; returns how many were written (the buffers must
-  /// hold k entries). Exactly those of radius(), found with a bounded k-nearest search for small k.
-  std::size_t hybrid(const Vec3d& query, double squared_radius, std::size_t k, std::size_t* indices,
-                     double* squared_distances) const;
+  /// squared distance <= squared_radius, sorted, into `indices` / `squared_distances` (resized to
+  /// the count). Exactly those of radius(), found with a bounded k-nearest search for small k.
+  void hybrid(const Vec3d& query, double squared_radius, std::size_t k, std::vector<std::size_t>& indices,
+              std::vector<double>& squared_distances) const;
   /// All points within sqrt(squared_radius), sorted by distance.
   void radius(const Vec3d& query, double squared_radius, std::vector<std::size_t>& indices,
               std::vector<double>& squared_distances) const;
