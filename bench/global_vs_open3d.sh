@@ -7,7 +7,9 @@
 #   PROBLEMS  regrun --problems selection (default 0-11)
 #   ROUNDS    rounds (default 2); each runs the four methods with --threads 1 (one problem at
 #             a time, every method on one thread), odd rounds in the order ours, Open3D's, even
-#             rounds reversed, so that neither side always runs first on a problem
+#             rounds reversed, so that neither side always runs first on a problem; each round
+#             first runs fgr+icp_p2l, not reported, to warm the process's heap (whichever method
+#             runs first otherwise pays the page faults of fresh memory: ~0.1 s a problem here)
 # Prints per round and overall the mean seconds per problem (regrun's runtime_s: align() only,
 # the shared cloud loading excluded; both sides prepare their 5 cm clouds with our
 # prepare_feature_clouds inside it) and the ratios, plus each method's success count.
@@ -20,6 +22,7 @@ out=$(mktemp -d /tmp/synthreg_global_bench.XXXXXX)
 trap 'rm -rf "$out"' EXIT
 for round in $(seq 1 "$rounds"); do
   if (( round % 2 )); then order="ransac,open3d_ransac,fgr,open3d_fgr"; else order="open3d_fgr,fgr,open3d_ransac,ransac"; fi
+  order="fgr+icp_p2l,$order"
   "$build/registration/regrun" "$dataset" --methods "$order" --threads 1 --problems "$problems" -q -o "$out/r$round" >/dev/null
 done
 /usr/bin/python3 - "$out" "$rounds" <<'PY'
