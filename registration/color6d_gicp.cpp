@@ -27,7 +27,7 @@ struct Color6dGicpFactor {
     const Vec3d p = R * source.points[i] + T.topRightCorner<3, 1>();
     std::size_t j = 0;
     double d6 = 0.0;
-    if (!tree.nearest(p, source.colors[i], j, d6)) return false;
+    if (!tree.nearest_within_3d(p, source.colors[i], max_d2, j, d6)) return false;
     const double d2 = (p - target.points[j]).squaredNorm();
     if (d2 > max_d2) return false;
     const double w = robust_weight(options.kernel, options.kernel_scale, std::sqrt(d2));

@@ -56,7 +56,7 @@ class Color6dIcp final : public Registration {
             const Vec3d p = R * source.points[i] + t;
             std::size_t j = 0;
             double d6 = 0.0;
-            if (!tree.nearest(p, source.colors[i], j, d6)) return;
+            if (!tree.nearest_within_3d(p, source.colors[i], max_d2, j, d6)) return;
             const double d2 = (p - target.points[j]).squaredNorm();
             if (d2 > max_d2) return;
             const double w = robust_weight(o.kernel, o.kernel_scale, std::sqrt(d2));

@@ -1,6 +1,7 @@
 // ColorKdTree: nanoflann over a flat array of 6-D points (see color6d_kdtree.hpp).
 #include "color6d_kdtree.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <vector>
@@ -24,9 +25,14 @@ struct Flat6Adaptor {
 using Tree6 =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Flat6Adaptor>, Flat6Adaptor, 6, std::size_t>;
 
-/// 1-NN with lower-index ties (same rule as KdTree; see kdtree.cpp for the search bound).
+/// 1-NN with lower-index ties (same rule as KdTree; see kdtree.cpp for the search bound),
+/// optionally only within a squared distance (searched from the start with that bound).
 class Nearest6 {
  public:
+  explicit Nearest6(double max_squared = std::numeric_limits<double>::max())
+      : bound_(max_squared == std::numeric_limits<double>::max()
+                   ? max_squared
+                   : std::max(std::nextafter(max_squared, std::numeric_limits<double>::infinity()), max_squared * (1.0 + 1e-9))) {}
   [[nodiscard]] std::size_t size() const { return found_ ? 1 : 0; }
   [[nodiscard]] bool full() const { return found_; }
   bool addPoint(double dist, std::size_t index) {
@@ -38,9 +44,10 @@ class Nearest6 {
     return true;
   }
   [[nodiscard]] double worstDist() const {
-    if (!found_) return std::numeric_limits<double>::max();
+    if (!found_) return bound_;
     return std::max(std::nextafter(best_, std::numeric_limits<double>::infinity()), best_ * (1.0 + 1e-9));
   }
+  double bound_;
   double best_ = 0.0;
   std::size_t index_ = 0;
   bool found_ = false;
@@ -53,10 +60,20 @@ struct ColorKdTree::Impl {
   Flat6Adaptor adaptor{&data};
   double weight;
   Tree6 tree;
+  double color_min[3] = {0.0, 0.0, 0.0}, color_max[3] = {0.0, 0.0, 0.0};  ///< box of the λ·colours
   Impl(std::vector<double>&& d, double w)
-      : data(std::move(d)), weight(w), tree(6, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {
+      : data(std::move(d)),
+        weight(w),
+        tree(6, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
     adaptor.data = &data;
-    if (!data.empty()) tree.buildIndex();
+    if (data.empty()) return;
+    tree.buildIndex();
+    for (int k = 0; k < 3; ++k) color_min[k] = color_max[k] = data[3 + static_cast<std::size_t>(k)];
+    for (std::size_t i = 0; i < data.size(); i += 6)
+      for (int k = 0; k < 3; ++k) {
+        color_min[k] = std::min(color_min[k], data[i + 3 + static_cast<std::size_t>(k)]);
+        color_max[k] = std::max(color_max[k], data[i + 3 + static_cast<std::size_t>(k)]);
+      }
   }
 };
 
@@ -80,10 +97,25 @@ ColorKdTree::ColorKdTree(const Cloud& cloud, double color_weight)
 ColorKdTree::~ColorKdTree() = default;
 
 bool ColorKdTree::nearest(const Vec3d& p, const Vec3f& color, std::size_t& index, double& squared_distance_6d) const {
+  return nearest_within_3d(p, color, std::numeric_limits<double>::infinity(), index, squared_distance_6d);
+}
+
+bool ColorKdTree::nearest_within_3d(const Vec3d& p, const Vec3f& color, double max_squared_3d, std::size_t& index,
+                                    double& squared_distance_6d) const {
   if (impl_->data.empty()) return false;
   const double w = impl_->weight;
   const double q[6] = {p.x(), p.y(), p.z(), w * color.x(), w * color.y(), w * color.z()};
-  Nearest6 result;
+  // A point with 3-D distance² <= max_squared_3d is within max_squared_3d + (its colour gap)² in
+  // 6-D, and no colour gap exceeds the one to the far corner of the target's colour box.
+  double bound = std::numeric_limits<double>::max();
+  if (std::isfinite(max_squared_3d)) {
+    bound = max_squared_3d;
+    for (int k = 0; k < 3; ++k) {
+      const double gap = std::max(std::abs(q[3 + k] - impl_->color_min[k]), std::abs(q[3 + k] - impl_->color_max[k]));
+      bound += gap * gap;
+    }
+  }
+  Nearest6 result(bound);
   impl_->tree.findNeighbors(result, q, nanoflann::SearchParams());
   if (!result.found_) return false;
   index = result.index_;

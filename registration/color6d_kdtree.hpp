@@ -20,6 +20,12 @@ class ColorKdTree {
 
   /// Nearest target point to (p, λ·color) in 6-D; false for an empty tree.
   bool nearest(const Vec3d& p, const Vec3f& color, std::size_t& index, double& squared_distance_6d) const;
+  /// nearest(), found faster when only a match within sqrt(max_squared_3d) in 3-D is of use: the
+  /// search is bounded by max_squared_3d plus the largest colour gap to the target's colours, so
+  /// it returns false only where nearest()'s point lies farther than that in 3-D, and otherwise
+  /// the same point (which the caller still checks against the 3-D bound).
+  bool nearest_within_3d(const Vec3d& p, const Vec3f& color, double max_squared_3d, std::size_t& index,
+                         double& squared_distance_6d) const;
 
  private:
   struct Impl;

@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "../registration/color6d_kdtree.hpp"  // private to registration/: tested white-box here
 #include "synthreg/registration/kdtree.hpp"
 
 namespace synthreg::reg {
@@ -144,6 +145,43 @@ TEST(RegKdTree, HybridIsTheFirstKOfTheRadiusSearch) {
         }
       }
   }
+}
+
+TEST(RegKdTree, ColorTreeBoundedSearchIsTheUnboundedOneWhereItMatters) {
+  // nearest_within_3d must return nearest()'s point whenever that point is within the 3-D bound,
+  // and may return false only when it is not (the colour-ICP callers reject such matches anyway).
+  const auto points = random_points(2000, 31);
+  Cloud target;
+  target.points = points;
+  std::mt19937 rng(37);
+  std::uniform_real_distribution<float> c(0.2f, 0.7f);
+  for (std::size_t i = 0; i < points.size(); ++i) target.colors.emplace_back(c(rng), c(rng), c(rng));
+  std::uniform_real_distribution<float> wide(0.0f, 1.0f);
+  std::size_t bounded_false = 0, both_found = 0;
+  for (double weight : {0.0, 0.05, 0.5}) {
+    const ColorKdTree tree(target, weight);
+    for (const Vec3d& q : queries(points, 41)) {
+      const Vec3f colour(wide(rng), wide(rng), wide(rng));  // also outside the target's colour box
+      std::size_t j = 0;
+      double d6 = 0.0;
+      ASSERT_TRUE(tree.nearest(q, colour, j, d6));
+      const double d3 = (points[j] - q).squaredNorm();
+      for (double max_d : {0.01, 0.05, 0.2, 1.0}) {
+        std::size_t jb = 0;
+        double d6b = 0.0;
+        if (tree.nearest_within_3d(q, colour, max_d * max_d, jb, d6b)) {
+          EXPECT_EQ(jb, j);
+          EXPECT_EQ(d6b, d6);
+          ++both_found;
+        } else {
+          EXPECT_GT(d3, max_d * max_d) << "weight " << weight << " bound " << max_d;
+          ++bounded_false;
+        }
+      }
+    }
+  }
+  EXPECT_GT(bounded_false, 100u);  // the bound does cut searches short
+  EXPECT_GT(both_found, 100u);
 }
 
 TEST(RegKdTree, EmptyTree) {
