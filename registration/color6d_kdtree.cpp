@@ -8,6 +8,8 @@
 
 #include <nanoflann.hpp>
 
+#include "tie_knn.hpp"
+
 namespace synthreg::reg {
 
 namespace {
@@ -30,9 +32,7 @@ using Tree6 =
 class Nearest6 {
  public:
   explicit Nearest6(double max_squared = std::numeric_limits<double>::max())
-      : bound_(max_squared == std::numeric_limits<double>::max()
-                   ? max_squared
-                   : std::max(std::nextafter(max_squared, std::numeric_limits<double>::infinity()), max_squared * (1.0 + 1e-9))) {}
+      : bound_(max_squared == std::numeric_limits<double>::max() ? max_squared : detail::search_bound(max_squared)) {}
   [[nodiscard]] std::size_t size() const { return found_ ? 1 : 0; }
   [[nodiscard]] bool full() const { return found_; }
   bool addPoint(double dist, std::size_t index) {
@@ -45,7 +45,7 @@ class Nearest6 {
   }
   [[nodiscard]] double worstDist() const {
     if (!found_) return bound_;
-    return std::max(std::nextafter(best_, std::numeric_limits<double>::infinity()), best_ * (1.0 + 1e-9));
+    return detail::search_bound(best_);
   }
   double bound_;
   double best_ = 0.0;
