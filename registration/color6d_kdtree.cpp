@@ -27,7 +27,7 @@ struct Flat6Adaptor {
 using Tree6 =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Flat6Adaptor>, Flat6Adaptor, 6, std::size_t>;
 
-/// 1-NN with lower-index ties (same rule as KdTree; see kdtree.cpp for the search bound),
+/// 1-NN with lower-index ties (same rule as KdTree; tie_knn.hpp for the search bound),
 /// optionally only within a squared distance (searched from the start with that bound).
 class Nearest6 {
  public:
