@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <utility>
 
@@ -16,6 +17,8 @@
 #include "synthreg/registration/kdtree.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/solver.hpp"
+#include "fpfh_bins.hpp"
+#include "radius_grid.hpp"
 #include "tie_knn.hpp"
 
 namespace synthreg::reg {
@@ -56,21 +59,21 @@ struct Neighbourhoods {
   }
 };
 
-Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const FpfhOptions& options) {
+Neighbourhoods find_neighbourhoods(const Cloud& cloud, const FpfhOptions& options) {
   const std::size_t n = cloud.size();
   const std::size_t cap = static_cast<std::size_t>(options.max_nn);
-  const double r2 = options.radius * options.radius;
+  const detail::RadiusGrid grid(cloud.points, options.radius);
   Neighbourhoods nb;
   nb.parts.resize((n + kChunkSize - 1) / kChunkSize);
   for_each_chunk(n, options.threads, [&](std::size_t chunk, std::size_t begin, std::size_t end) {
     Neighbourhoods::Part& part = nb.parts[chunk];
-    std::vector<std::size_t> idx;
+    std::vector<std::uint32_t> idx;
     std::vector<double> d2;
     part.offset.reserve(end - begin + 1);
     part.index.reserve((end - begin) * std::min<std::size_t>(cap, 128));
     part.squared.reserve((end - begin) * std::min<std::size_t>(cap, 128));
     for (std::size_t i = begin; i < end; ++i) {
-      tree.hybrid(cloud.points[i], r2, cap, idx, d2);
+      grid.hybrid_of(i, cap, idx, d2);
       const std::size_t kept = idx.size();
       const std::size_t first = part.index.size();
       bool self_skipped = false;
@@ -81,7 +84,7 @@ Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const
           self_skipped = true;
           continue;
         }
-        part.index.push_back(static_cast<std::uint32_t>(idx[k]));
+        part.index.push_back(idx[k]);
         part.squared.push_back(d2[k]);
       }
       // The point itself beyond the max_nn nearest (duplicates): Open3D still drops one entry.
@@ -95,37 +98,15 @@ Neighbourhoods find_neighbourhoods(const Cloud& cloud, const KdTree& tree, const
   return nb;
 }
 
-int bin_of(double value, double lo, double hi) {
-  const int b = static_cast<int>(std::floor(11.0 * (value - lo) / (hi - lo)));
-  return std::clamp(b, 0, 10);
-}
+/// The pair feature before θ's atan2: θ = atan2(theta_y, theta_x). Not `defined` for a coincident
+/// pair or an undefined frame (all four features 0 then).
+struct PairParts {
+  bool defined = false;
+  double theta_y = 0.0, theta_x = 0.0, alpha = 0.0, phi = 0.0, length = 0.0;
+};
 
-std::vector<Fpfh> spfh_of(const Cloud& cloud, const Neighbourhoods& nb, int threads) {
-  const std::size_t n = cloud.size();
-  std::vector<Fpfh> spfh(n);
-  for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
-      Fpfh& h = spfh[i];
-      h.fill(0.0);
-      const Neighbourhoods::List list = nb.of(i);
-      if (list.count == 0) continue;
-      const double increment = 100.0 / static_cast<double>(list.count);
-      for (std::size_t k = 0; k < list.count; ++k) {
-        const std::size_t j = list.index[k];
-        const std::array<double, 4> f = fpfh_pair_feature(cloud.points[i], cloud.normals[i], cloud.points[j], cloud.normals[j]);
-        h[static_cast<std::size_t>(bin_of(f[0], -M_PI, M_PI))] += increment;
-        h[static_cast<std::size_t>(11 + bin_of(f[1], -1.0, 1.0))] += increment;
-        h[static_cast<std::size_t>(22 + bin_of(f[2], -1.0, 1.0))] += increment;
-      }
-    }
-  });
-  return spfh;
-}
-
-}  // namespace
-
-std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const Vec3d& p2, const Vec3d& n2) {
-  std::array<double, 4> f{0.0, 0.0, 0.0, 0.0};
+PairParts pair_parts(const Vec3d& p1, const Vec3d& n1, const Vec3d& p2, const Vec3d& n2) {
+  PairParts f;
   Vec3d d = p2 - p1;
   const double length = d.norm();
   if (length == 0.0) return f;
@@ -153,17 +134,49 @@ std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const 
   if (v_norm == 0.0) return f;
   v /= v_norm;
   const Vec3d w = u->cross(v);
-  f[0] = std::atan2(w.dot(*other), u->dot(*other));
-  f[1] = v.dot(*other);
-  f[2] = phi;
-  f[3] = length;
+  f.defined = true;
+  f.theta_y = w.dot(*other);
+  f.theta_x = u->dot(*other);
+  f.alpha = v.dot(*other);
+  f.phi = phi;
+  f.length = length;
   return f;
+}
+
+std::vector<Fpfh> spfh_of(const Cloud& cloud, const Neighbourhoods& nb, int threads) {
+  const std::size_t n = cloud.size();
+  std::vector<Fpfh> spfh(n);
+  for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      Fpfh& h = spfh[i];
+      h.fill(0.0);
+      const Neighbourhoods::List list = nb.of(i);
+      if (list.count == 0) continue;
+      const double increment = 100.0 / static_cast<double>(list.count);
+      for (std::size_t k = 0; k < list.count; ++k) {
+        const std::size_t j = list.index[k];
+        const PairParts f = pair_parts(cloud.points[i], cloud.normals[i], cloud.points[j], cloud.normals[j]);
+        // An undefined pair counts as all features 0, as fpfh_pair_feature reports it.
+        h[static_cast<std::size_t>(f.defined ? detail::theta_bin(f.theta_y, f.theta_x) : detail::bin_of(0.0, -M_PI, M_PI))] += increment;
+        h[static_cast<std::size_t>(11 + detail::bin_of(f.alpha, -1.0, 1.0))] += increment;
+        h[static_cast<std::size_t>(22 + detail::bin_of(f.phi, -1.0, 1.0))] += increment;
+      }
+    }
+  });
+  return spfh;
+}
+
+}  // namespace
+
+std::array<double, 4> fpfh_pair_feature(const Vec3d& p1, const Vec3d& n1, const Vec3d& p2, const Vec3d& n2) {
+  const PairParts f = pair_parts(p1, n1, p2, n2);
+  if (!f.defined) return {0.0, 0.0, 0.0, 0.0};
+  return {std::atan2(f.theta_y, f.theta_x), f.alpha, f.phi, f.length};
 }
 
 std::vector<Fpfh> compute_spfh(const Cloud& cloud, const FpfhOptions& options) {
   check_inputs(cloud, options, "compute_spfh");
-  const KdTree tree(cloud.points);
-  return spfh_of(cloud, find_neighbourhoods(cloud, tree, options), options.threads);
+  return spfh_of(cloud, find_neighbourhoods(cloud, options), options.threads);
 }
 
 std::vector<Fpfh> compute_fpfh(const Cloud& cloud, const FpfhOptions& options) {
@@ -171,8 +184,7 @@ std::vector<Fpfh> compute_fpfh(const Cloud& cloud, const FpfhOptions& options) {
   const std::size_t n = cloud.size();
   std::vector<Fpfh> fpfh(n);
   if (n == 0) return fpfh;
-  const KdTree tree(cloud.points);
-  const Neighbourhoods nb = find_neighbourhoods(cloud, tree, options);
+  const Neighbourhoods nb = find_neighbourhoods(cloud, options);
   const std::vector<Fpfh> spfh = spfh_of(cloud, nb, options.threads);
   std::vector<std::array<double, 3>> totals(n);
   for (std::size_t i = 0; i < n; ++i)
@@ -210,18 +222,17 @@ void estimate_normals_radius(Cloud& cloud, double radius, int max_nn, const Vec3
   const std::size_t n = cloud.size();
   cloud.normals.assign(n, Vec3d::UnitZ());
   if (n == 0) return;
-  const KdTree tree(cloud.points);
-  const double r2 = radius * radius;
+  const detail::RadiusGrid grid(cloud.points, radius);
   const std::size_t cap = static_cast<std::size_t>(max_nn);
   for_each_chunk(n, threads, [&](std::size_t, std::size_t begin, std::size_t end) {
-    std::vector<std::size_t> idx;
+    std::vector<std::uint32_t> idx;
     std::vector<double> d2;
     for (std::size_t i = begin; i < end; ++i) {
       const Vec3d& p = cloud.points[i];
       Vec3d to_view = viewpoint - p;
       const double view_norm = to_view.norm();
       to_view = view_norm > 0.0 ? Vec3d(to_view / view_norm) : Vec3d(Vec3d::UnitZ());
-      tree.hybrid(p, r2, cap, idx, d2);
+      grid.hybrid_of(i, cap, idx, d2);
       const std::size_t k = idx.size();
       Vec3d normal = to_view;
       if (k >= 3) {

@@ -18,6 +18,7 @@
 #include <set>
 #include <sstream>
 
+#include "../registration/fpfh_bins.hpp"  // private to registration/: tested white-box here
 #include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/ply.hpp"
@@ -287,6 +288,37 @@ TEST_F(RegGlobal, SpfhAndFpfhOfAHandComputedConfiguration) {
   const std::vector<Fpfh> fpfh = compute_fpfh(c, o);
   expect_hist(fpfh[0], {{5, 110}, {6, 90}, {11 + 5, 150}, {11 + 10, 50}, {22 + 2, 90}, {22 + 5, 60}, {22 + 7, 50}},
               "FPFH p0");
+}
+
+// SPFH bins θ without atan2 where the bin is certain (registration/fpfh_bins.hpp): it must be the
+// bin of Open3D's formula on libm's atan2 for every input, including directions within 1e-15 of
+// a bin edge (where only the formula's own rounding decides: a fast path trusted there would
+// disagree now and then), signed zeros (θ = ±π, ±0), and non-finite components.
+TEST_F(RegGlobal, ThetaBinWithoutAtan2IsTheFormulasBin) {
+  const auto formula = [](double y, double x) { return detail::bin_of(std::atan2(y, x), -M_PI, M_PI); };
+  std::mt19937 rng(77);
+  std::uniform_real_distribution<double> angle(-M_PI, M_PI), scale(0.01, 2.0), tiny(-3e-15, 3e-15),
+      near(-1e-11, 1e-11);
+  std::size_t checked = 0;
+  const auto check = [&](double y, double x) {
+    ASSERT_EQ(detail::theta_bin(y, x), formula(y, x)) << std::hexfloat << "y " << y << " x " << x;
+    ++checked;
+  };
+  for (int i = 0; i < 200000; ++i) {
+    const double a = angle(rng), r = scale(rng);
+    check(r * std::sin(a), r * std::cos(a));
+  }
+  for (int k = 0; k <= 11; ++k) {
+    const double edge = -M_PI + 2.0 * M_PI * k / 11.0;
+    for (int i = 0; i < 20000; ++i) {
+      const double a = edge + (i % 2 ? tiny(rng) : near(rng)), r = scale(rng);
+      check(r * std::sin(a), r * std::cos(a));
+    }
+  }
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  for (double y : {0.0, -0.0, 1e-300, -1e-300, 1.0, -1.0, inf, -inf, nan})
+    for (double x : {0.0, -0.0, 1e-300, -1e-300, 1.0, -1.0, inf, -inf, nan}) check(y, x);
+  EXPECT_GT(checked, 400000u);
 }
 
 struct RoomPair {

@@ -1,6 +1,7 @@
 // KdTree against brute force: nearest, k nearest and radius queries on random points with
 // planted duplicates, including the tie rule (equal distances go to the lower index); the
-// bounded queries; and WarmMatcher against KdTree::nearest along ICP-like paths.
+// bounded queries; WarmMatcher against KdTree::nearest along ICP-like paths; RadiusGrid (FPFH's
+// neighbourhoods) against KdTree::hybrid.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "../registration/color6d_kdtree.hpp"  // private to registration/: tested white-box here
+#include "../registration/radius_grid.hpp"     // likewise
 #include "synthreg/registration/kdtree.hpp"
 
 namespace synthreg::reg {
@@ -144,6 +146,76 @@ TEST(RegKdTree, HybridIsTheFirstKOfTheRadiusSearch) {
           }
         }
       }
+  }
+}
+
+TEST(RegKdTree, RadiusGridIsTheTreesHybridSearch) {
+  // FPFH's and the radius normals' neighbourhoods come from RadiusGrid; it must give
+  // KdTree::hybrid's answer exactly (same points, order, distances) for every point of the cloud:
+  // random points with duplicates, a lattice of spacing 0.25 whose points lie exactly on cube
+  // faces and exactly r = 0.25 or 0.5 apart (d² exact: ties at the radius, inclusive), points
+  // just beyond the radius, and large k (the truncation with ties at the k-th distance).
+  auto points = random_points(3000, 31);
+  for (int x = 0; x < 6; ++x)
+    for (int y = 0; y < 6; ++y)
+      for (int z = 0; z < 2; ++z) points.emplace_back(1.5 + 0.25 * x, -0.75 + 0.25 * y, 0.25 * z);
+  const Vec3d centre(2.0, 2.0, 2.0);
+  for (const Vec3d& offset : {Vec3d(0, 0, 0), Vec3d(0.5, 0, 0), Vec3d(0, -0.5, 0), Vec3d(0, 0, 0.5 + 1e-11),
+                              Vec3d(-0.5 - 1e-11, 0, 0), Vec3d(0.25, 0, 0), Vec3d(0, 0.25 + 1e-12, 0)})
+    points.push_back(centre + offset);
+  const KdTree tree(points);
+  std::vector<std::size_t> want_idx;
+  std::vector<double> want_d2;
+  std::vector<std::uint32_t> idx;
+  std::vector<double> d2;
+  std::size_t truncated = 0, on_sphere = 0;
+  for (double r : {0.05, 0.25, 0.5}) {
+    const detail::RadiusGrid grid(points, r);
+    ASSERT_TRUE(grid.gridded());
+    for (std::size_t k : {0u, 1u, 7u, 30u, 100u, 300u}) {
+      for (std::size_t i = 0; i < points.size(); ++i) {
+        tree.hybrid(points[i], r * r, k, want_idx, want_d2);
+        grid.hybrid_of(i, k, idx, d2);
+        ASSERT_EQ(idx.size(), want_idx.size()) << "r " << r << " k " << k << " point " << i;
+        ASSERT_EQ(d2.size(), idx.size());
+        for (std::size_t j = 0; j < idx.size(); ++j) {
+          ASSERT_EQ(idx[j], want_idx[j]) << "r " << r << " k " << k << " point " << i << " rank " << j;
+          ASSERT_EQ(d2[j], want_d2[j]);
+          on_sphere += d2[j] == r * r;
+        }
+        tree.hybrid(points[i], r * r, k + 1, want_idx, want_d2);
+        truncated += want_idx.size() > k;
+      }
+    }
+  }
+  EXPECT_GT(on_sphere, 100u);  // the inclusive edge was exercised
+  EXPECT_GT(truncated, 1000u);
+  // Small clouds moved about: a cloud's extreme points sit a rounding away from their cube's
+  // edge (the grid's origin is computed from them), and every point must still find itself.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> shift(-50.0, 50.0);
+  for (int copy = 0; copy < 200; ++copy) {
+    const Vec3d offset(shift(rng), shift(rng), shift(rng));
+    std::vector<Vec3d> moved(points.begin(), points.begin() + 40);
+    for (Vec3d& p : moved) p += offset;
+    const KdTree moved_tree(moved);
+    const detail::RadiusGrid moved_grid(moved, 0.3);
+    for (std::size_t i = 0; i < moved.size(); ++i) {
+      moved_tree.hybrid(moved[i], 0.09, 10, want_idx, want_d2);
+      moved_grid.hybrid_of(i, 10, idx, d2);
+      ASSERT_EQ(std::vector<std::size_t>(idx.begin(), idx.end()), want_idx) << "copy " << copy << " point " << i;
+    }
+  }
+  // A far outlier needs more than 2^20 cubes along x: the grid gives way to a tree, same answers.
+  points.emplace_back(1e6, 0.0, 0.0);
+  const KdTree wide_tree(points);
+  const detail::RadiusGrid sparse(points, 0.25);
+  EXPECT_FALSE(sparse.gridded());
+  for (std::size_t i = 0; i < points.size(); i += 17) {
+    wide_tree.hybrid(points[i], 0.0625, 30, want_idx, want_d2);
+    sparse.hybrid_of(i, 30, idx, d2);
+    ASSERT_EQ(std::vector<std::size_t>(idx.begin(), idx.end()), want_idx);
+    ASSERT_EQ(d2, want_d2);
   }
 }
 
