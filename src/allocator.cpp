@@ -1,6 +1,9 @@
 // keep_freed_memory: glibc's mallopt; see allocator.hpp.
 #include "synthreg/allocator.hpp"
 
+#include <cstdlib>  // defines __GLIBC__ (through <features.h>) on glibc; without a libc header first
+                    // the test below was always false and the function did nothing
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
