@@ -9,6 +9,9 @@
 #include <utility>
 
 #include <Eigen/Eigenvalues>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include <nanoflann.hpp>
 
 #include "method_common.hpp"
@@ -311,8 +314,47 @@ struct DescriptorAdaptor {
   }
 };
 
-using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Adaptor<double, DescriptorAdaptor>,
-                                                            DescriptorAdaptor, kFpfhBins, std::size_t>;
+/// nanoflann's L2_Adaptor for 33 bins, the same operations in the same order (each block of four
+/// squares summed left to right and added to the total, then the 33rd), reading the row through
+/// one pointer, the subtractions and products two at a time in SSE2 registers (the x86-64
+/// baseline; the compiler does not pair them itself).
+struct DescriptorL2 {
+  using ElementType = double;
+  using DistanceType = double;
+  const DescriptorAdaptor& data_source;
+  explicit DescriptorL2(const DescriptorAdaptor& source) : data_source(source) {}
+  [[nodiscard]] double evalMetric(const double* a, std::size_t b_idx, std::size_t /*size*/) const {
+    const double* b = (*data_source.rows)[b_idx].data();
+    double result = 0.0;
+#if defined(__SSE2__)
+    for (std::size_t d = 0; d < 32; d += 4) {
+      __m128d q01 = _mm_sub_pd(_mm_loadu_pd(a + d), _mm_loadu_pd(b + d));
+      __m128d q23 = _mm_sub_pd(_mm_loadu_pd(a + d + 2), _mm_loadu_pd(b + d + 2));
+      q01 = _mm_mul_pd(q01, q01);
+      q23 = _mm_mul_pd(q23, q23);
+      double block = _mm_cvtsd_f64(q01) + _mm_cvtsd_f64(_mm_unpackhi_pd(q01, q01));
+      block += _mm_cvtsd_f64(q23);
+      block += _mm_cvtsd_f64(_mm_unpackhi_pd(q23, q23));
+      result += block;
+    }
+#else
+    for (std::size_t d = 0; d < 32; d += 4) {
+      const double d0 = a[d] - b[d], d1 = a[d + 1] - b[d + 1], d2 = a[d + 2] - b[d + 2], d3 = a[d + 3] - b[d + 3];
+      result += d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
+    }
+#endif
+    const double d32 = a[32] - b[32];
+    result += d32 * d32;
+    return result;
+  }
+  template <typename U, typename V>
+  [[nodiscard]] double accum_dist(const U a, const V b, std::size_t /*dim*/) const {
+    return (a - b) * (a - b);
+  }
+};
+static_assert(kFpfhBins == 33);
+
+using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<DescriptorL2, DescriptorAdaptor, kFpfhBins, std::size_t>;
 
 /// An exact KD-tree over 33-D descriptors (Open3D searches nanoflann's exact single KD-tree for
 /// the same purpose), with KdTree's layout (its own copy of the rows in leaf order) and tie rule
