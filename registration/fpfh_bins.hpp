@@ -1,7 +1,6 @@
 #pragma once
 // FPFH's histogram bins (fpfh.cpp; a header of its own for the tests): 11 per feature, Open3D's
 // formula, and θ's bin found without atan2 where that gives the same bin.
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -9,10 +8,14 @@
 
 namespace synthreg::reg::detail {
 
-/// Open3D's bin of a feature in [lo, hi]: floor(11 (value − lo) / (hi − lo)), clamped to 0..10.
+/// Open3D's bin of a feature in [lo, hi]: floor(11 (value − lo) / (hi − lo)), clamped to 0..10; a
+/// NaN feature (from NaN normals) goes to bin 0, as the integer conversion gave on x86-64, but
+/// without converting NaN to int (undefined behaviour).
 inline int bin_of(double value, double lo, double hi) {
-  const int b = static_cast<int>(std::floor(11.0 * (value - lo) / (hi - lo)));
-  return std::clamp(b, 0, 10);
+  const double b = std::floor(11.0 * (value - lo) / (hi - lo));
+  if (!(b >= 0.0)) return 0;
+  if (b >= 10.0) return 10;
+  return static_cast<int>(b);
 }
 
 /// The unit vectors at θ's inner bin edges −π + 2πk/11, k = 1..10 (index k - 1).
@@ -33,11 +36,12 @@ inline const ThetaEdges kThetaEdges;
 /// cross product cos_k·y − sin_k·x = r·sin(θ − edge_k) is positive; for y < 0 likewise with
 /// k = 1..5 below bin 5. A product within 1e-12·(|x| + |y|) of 0 (θ within ~1e-12 of an edge,
 /// where the rounding of atan2 and of the bin formula could decide), y = ±0 (atan2 then depends
-/// on the zero's sign: θ = ±π) and non-finite input take atan2 and the formula, so the bin is
-/// always the formula's.
+/// on the zero's sign: θ = ±π), non-finite input and |x| + |y| < 1e-290 (where the tolerance
+/// itself would round away) take atan2 and the formula, so the bin is always the formula's.
 inline int theta_bin(double y, double x) {
-  const double tolerance = 1e-12 * (std::abs(x) + std::abs(y));
-  if (y != 0.0 && tolerance < std::numeric_limits<double>::infinity()) {
+  const double scale = std::abs(x) + std::abs(y);
+  const double tolerance = 1e-12 * scale;
+  if (y != 0.0 && scale > 1e-290 && tolerance < std::numeric_limits<double>::infinity()) {
     const std::size_t first = y > 0.0 ? 5 : 0;
     int past = 0;
     bool safe = true;

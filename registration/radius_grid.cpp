@@ -21,19 +21,22 @@ std::uint64_t key_of(std::uint64_t x, std::uint64_t y, std::uint64_t z) {
 RadiusGrid::RadiusGrid(const std::vector<Vec3d>& points, double radius)
     : points_(points), squared_radius_(radius * radius) {
   // Cubes a little wider than the radius: points within it then differ by at most one cube along
-  // each axis even after the rounding of (p - origin) / side (relative 1e-9 against a few ulps of
+  // each axis even after the rounding of (p - lo) / side (relative 1e-9 against a few ulps of
   // at most 2^20 cubes, < 1e-9).
   const double side = radius * (1.0 + 1e-9);
-  bool fits = points.size() < std::numeric_limits<std::uint32_t>::max() && side > 0.0 && std::isfinite(side);
+  // r² must be a normal number: a subnormal or zero r² loses the relative margin above (points
+  // two cubes apart could be within it), an infinite one keeps pairs at infinite distance, which
+  // the tree drops.
+  bool fits = points.size() < std::numeric_limits<std::uint32_t>::max() && side > 0.0 && std::isfinite(side) &&
+              squared_radius_ >= std::numeric_limits<double>::min() && std::isfinite(squared_radius_);
   Vec3d lo = Vec3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const Vec3d& p : points) {
     if (!p.allFinite()) fits = false;
     lo = lo.cwiseMin(p);
     hi = hi.cwiseMax(p);
   }
-  // Cube coordinates start at 1 or 2 (lo - origin is 2 sides up to rounding), so that the
-  // neighbours' x - 1 never wraps.
-  const Vec3d origin = lo - Vec3d::Constant(2.0 * side);
+  // Cube coordinates floor((p - lo) / side) + 1 >= 1 (p - lo is never negative, even rounded), so
+  // that the neighbours' x - 1 never wraps.
   if (fits && !points.empty())
     for (int a = 0; a < 3; ++a) fits = fits && (hi[a] - lo[a]) / side + 4.0 < kMaxCubes;
   if (!fits) {
@@ -44,7 +47,7 @@ RadiusGrid::RadiusGrid(const std::vector<Vec3d>& points, double radius)
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
   for (std::size_t i = 0; i < n; ++i) {
     std::uint64_t c[3];
-    for (int a = 0; a < 3; ++a) c[a] = static_cast<std::uint64_t>(std::floor((points[i][a] - origin[a]) / side));
+    for (int a = 0; a < 3; ++a) c[a] = static_cast<std::uint64_t>(std::floor((points[i][a] - lo[a]) / side)) + 1;
     keyed[i] = {key_of(c[0], c[1], c[2]), static_cast<std::uint32_t>(i)};
   }
   std::sort(keyed.begin(), keyed.end());
@@ -112,12 +115,24 @@ void RadiusGrid::hybrid_of(std::size_t i, std::size_t k, std::vector<std::uint32
       hits[m] = {d2, original_[s]};
       m += d2 <= squared_radius_ ? 1 : 0;  // kept without a branch: about half the candidates are
     }
+  const auto less = [](const Hit& a, const Hit& b) { return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index); };
+  if (m > 8 * k) {
+    // Far more within the radius than wanted (a large radius, a volume): only the first k sorted.
+    std::partial_sort(hits.begin(), hits.begin() + static_cast<std::ptrdiff_t>(k), hits.begin() + static_cast<std::ptrdiff_t>(m),
+                      less);
+    indices.resize(k);
+    squared.resize(k);
+    for (std::size_t h = 0; h < k; ++h) {
+      indices[h] = hits[h].index;
+      squared[h] = hits[h].d2;
+    }
+    return;
+  }
   // Sorted by (distance, index): first a counting sort into buckets of equal width in d²
   // (floor(d² · buckets / r²) never decreases as d² grows, and a surface's neighbours spread
   // evenly in d²), then an insertion sort, which only has the few swaps inside buckets left.
   constexpr std::size_t kBuckets = 64;
-  const double scale = static_cast<double>(kBuckets) / squared_radius_;
-  const double to_bucket = std::isfinite(scale) ? scale : 0.0;
+  const double to_bucket = static_cast<double>(kBuckets) / squared_radius_;  // finite: r² is normal
   std::array<std::uint32_t, kBuckets + 1> start{};
   thread_local std::vector<std::uint8_t> bucket;
   bucket.resize(m);
@@ -128,7 +143,6 @@ void RadiusGrid::hybrid_of(std::size_t i, std::size_t k, std::vector<std::uint32
   for (std::size_t b = 1; b <= kBuckets; ++b) start[b] += start[b - 1];
   ordered.resize(m);
   for (std::size_t h = 0; h < m; ++h) ordered[start[bucket[h]]++] = hits[h];
-  const auto less = [](const Hit& a, const Hit& b) { return a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index); };
   for (std::size_t h = 1; h < m; ++h) {
     const Hit x = ordered[h];
     std::size_t j = h;

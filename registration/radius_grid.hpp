@@ -4,8 +4,9 @@
 // points are stored cube by cube, so a query reads 9 contiguous runs of points (three cubes along
 // x each) instead of walking a tree. The answer is KdTree::hybrid's exactly: the first k points
 // with squared distance <= r² in (distance, index) order, each distance summed as nanoflann sums
-// it. Clouds the grid cannot hold (non-finite points, more than 2^20 cubes along an axis) are
-// searched with a KdTree instead, with the same answer.
+// it. Clouds the grid cannot hold (non-finite points, more than 2^20 cubes along an axis, a
+// radius whose square is not a normal double) are searched with a KdTree instead, with the same
+// answer. Indices are uint32: clouds of fewer than 2^32 - 1 points.
 #include <array>
 #include <cstddef>
 #include <cstdint>

@@ -39,9 +39,20 @@ long round_of(std::size_t blocks, std::size_t size) {
   return minor_faults() - before;
 }
 
+// Sanitizers replace malloc, which then ignores glibc's settings (GCC defines __SANITIZE_*__,
+// clang answers __has_feature).
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define SYNTHREG_OWN_MALLOC 1
+#endif
+#endif
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+#define SYNTHREG_OWN_MALLOC 1
+#endif
+
 TEST(Allocator, FreedMemoryIsReusedWithoutPageFaults) {
-#if defined(__SANITIZE_ADDRESS__) || !defined(__GLIBC__)
-  GTEST_SKIP() << "keep_freed_memory() is a no-op here (ASan's allocator or not glibc)";
+#if defined(SYNTHREG_OWN_MALLOC) || !defined(__GLIBC__)
+  GTEST_SKIP() << "keep_freed_memory() is a no-op here (a sanitizer's allocator, or not glibc)";
 #else
   keep_freed_memory();
   constexpr std::size_t kBlocks = 64, kSize = 1 << 20;

@@ -152,9 +152,9 @@ TEST(RegKdTree, HybridIsTheFirstKOfTheRadiusSearch) {
 TEST(RegKdTree, RadiusGridIsTheTreesHybridSearch) {
   // FPFH's and the radius normals' neighbourhoods come from RadiusGrid; it must give
   // KdTree::hybrid's answer exactly (same points, order, distances) for every point of the cloud:
-  // random points with duplicates, a lattice of spacing 0.25 whose points lie exactly on cube
-  // faces and exactly r = 0.25 or 0.5 apart (d² exact: ties at the radius, inclusive), points
-  // just beyond the radius, and large k (the truncation with ties at the k-th distance).
+  // random points with duplicates, a lattice of spacing 0.25 whose points lie exactly r = 0.25 or
+  // 0.5 apart (d² exact: ties at the radius, inclusive), points just beyond the radius, large k
+  // (the truncation with ties at the k-th distance) and k far below the count (partial sort).
   auto points = random_points(3000, 31);
   for (int x = 0; x < 6; ++x)
     for (int y = 0; y < 6; ++y)
@@ -204,8 +204,31 @@ TEST(RegKdTree, RadiusGridIsTheTreesHybridSearch) {
       moved_tree.hybrid(moved[i], 0.09, 10, want_idx, want_d2);
       moved_grid.hybrid_of(i, 10, idx, d2);
       ASSERT_EQ(std::vector<std::size_t>(idx.begin(), idx.end()), want_idx) << "copy " << copy << " point " << i;
+      ASSERT_EQ(d2, want_d2);
     }
   }
+  // Extreme scales: a radius below the coordinates' ulp (the cube below the minimum cannot be
+  // told from it), r² subnormal or infinite (the tree then), an all-duplicate cloud.
+  const auto same_as_tree = [&](const std::vector<Vec3d>& cloud, double r, std::size_t k, const char* what) {
+    const KdTree t(cloud);
+    const detail::RadiusGrid g(cloud, r);
+    std::size_t differing = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i) {
+      t.hybrid(cloud[i], r * r, k, want_idx, want_d2);
+      g.hybrid_of(i, k, idx, d2);
+      differing += std::vector<std::size_t>(idx.begin(), idx.end()) != want_idx || d2 != want_d2;
+    }
+    EXPECT_EQ(differing, 0u) << what;
+    return g.gridded();
+  };
+  std::vector<Vec3d> far_off;
+  for (int i = 0; i < 30; ++i) far_off.emplace_back(1e9 + 1.2e-7 * (i % 5), 1e9 - 2.4e-7 * (i % 3), 1e9);
+  EXPECT_TRUE(same_as_tree(far_off, 1e-8, 10, "radius below the ulp"));
+  std::vector<Vec3d> tiny;
+  for (int i = 0; i < 30; ++i) tiny.emplace_back(1e-160 * (i % 4), 1.0001e-160 * (i % 3), 0.0);
+  EXPECT_FALSE(same_as_tree(tiny, 1e-160, 10, "subnormal r²"));
+  EXPECT_FALSE(same_as_tree(points, 1e155, 5, "infinite r²"));
+  EXPECT_TRUE(same_as_tree(std::vector<Vec3d>(50, Vec3d(0.3, -0.2, 0.1)), 0.1, 20, "duplicates"));
   // A far outlier needs more than 2^20 cubes along x: the grid gives way to a tree, same answers.
   points.emplace_back(1e6, 0.0, 0.0);
   const KdTree wide_tree(points);
