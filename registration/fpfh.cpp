@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <limits>
 #include <string>
 #include <utility>
 
@@ -17,7 +16,6 @@
 #include "method_common.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/pose_io.hpp"
-#include "synthreg/registration/kdtree.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/solver.hpp"
 #include "fpfh_bins.hpp"
