@@ -8,19 +8,15 @@
 #include <utility>
 
 #include <Eigen/Eigenvalues>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-#include <nanoflann.hpp>
 
 #include "method_common.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/registration/preprocess.hpp"
 #include "synthreg/registration/solver.hpp"
+#include "descriptor_tree.hpp"
 #include "fpfh_bins.hpp"
 #include "radius_grid.hpp"
-#include "tie_knn.hpp"
 
 namespace synthreg::reg {
 
@@ -301,98 +297,9 @@ std::string prepare_feature_pair(const Cloud& source_in, const Cloud& target_in,
 
 namespace {
 
-/// nanoflann's view of a list of descriptors.
-struct DescriptorAdaptor {
-  const std::vector<Fpfh>* rows;
-  [[nodiscard]] std::size_t kdtree_get_point_count() const { return rows->size(); }
-  [[nodiscard]] double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*rows)[i][dim]; }
-  template <class BBox>
-  bool kdtree_get_bbox(BBox& /*bb*/) const {
-    return false;
-  }
-};
-
-/// nanoflann's L2_Adaptor for 33 bins, the same operations in the same order (each block of four
-/// squares summed left to right and added to the total, then the 33rd), reading the row through
-/// one pointer, the subtractions and products two at a time in SSE2 registers (the x86-64
-/// baseline; the compiler does not pair them itself).
-struct DescriptorL2 {
-  using ElementType = double;
-  using DistanceType = double;
-  const DescriptorAdaptor& data_source;
-  explicit DescriptorL2(const DescriptorAdaptor& source) : data_source(source) {}
-  [[nodiscard]] double evalMetric(const double* a, std::size_t b_idx, std::size_t /*size*/) const {
-    const double* b = (*data_source.rows)[b_idx].data();
-    double result = 0.0;
-#if defined(__SSE2__)
-    for (std::size_t d = 0; d < 32; d += 4) {
-      __m128d q01 = _mm_sub_pd(_mm_loadu_pd(a + d), _mm_loadu_pd(b + d));
-      __m128d q23 = _mm_sub_pd(_mm_loadu_pd(a + d + 2), _mm_loadu_pd(b + d + 2));
-      q01 = _mm_mul_pd(q01, q01);
-      q23 = _mm_mul_pd(q23, q23);
-      double block = _mm_cvtsd_f64(q01) + _mm_cvtsd_f64(_mm_unpackhi_pd(q01, q01));
-      block += _mm_cvtsd_f64(q23);
-      block += _mm_cvtsd_f64(_mm_unpackhi_pd(q23, q23));
-      result += block;
-    }
-#else
-    for (std::size_t d = 0; d < 32; d += 4) {
-      const double d0 = a[d] - b[d], d1 = a[d + 1] - b[d + 1], d2 = a[d + 2] - b[d + 2], d3 = a[d + 3] - b[d + 3];
-      result += d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3;
-    }
-#endif
-    const double d32 = a[32] - b[32];
-    result += d32 * d32;
-    return result;
-  }
-  template <typename U, typename V>
-  [[nodiscard]] double accum_dist(const U a, const V b, std::size_t /*dim*/) const {
-    return (a - b) * (a - b);
-  }
-};
-static_assert(kFpfhBins == 33);
-
-using DescriptorIndex = nanoflann::KDTreeSingleIndexAdaptor<DescriptorL2, DescriptorAdaptor, kFpfhBins, std::size_t>;
-
-/// An exact KD-tree over 33-D descriptors (Open3D searches nanoflann's exact single KD-tree for
-/// the same purpose), with KdTree's layout (its own copy of the rows in leaf order) and tie rule
-/// (tie_knn.hpp: the lower index wins). Built once, queried from several threads; never moved
-/// (nanoflann keeps a reference to the adaptor).
-class DescriptorTree {
- public:
-  explicit DescriptorTree(const std::vector<Fpfh>& rows)
-      : adaptor_{&rows},
-        index_(kFpfhBins, adaptor_,
-               nanoflann::KDTreeSingleIndexAdaptorParams(kLeafSize, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {
-    if (rows.empty()) return;
-    index_.buildIndex();
-    detail::to_leaf_order(index_, rows, leaf_rows_, original_);
-    adaptor_.rows = &leaf_rows_;
-  }
-  DescriptorTree(const DescriptorTree&) = delete;
-  DescriptorTree& operator=(const DescriptorTree&) = delete;
-
-  /// Index of the row nearest to `query` (squared L2; exact; ties to the lower index). Rows must
-  /// not be empty.
-  [[nodiscard]] std::uint32_t nearest(const Fpfh& query) const {
-    std::size_t index = 0;
-    double squared = 0.0;
-    detail::TieKnnResult result(1, &index, &squared, original_.data());
-    index_.findNeighbors(result, query.data(), nanoflann::SearchParams());
-    return static_cast<std::uint32_t>(index);
-  }
-
- private:
-  static constexpr std::size_t kLeafSize = 16;
-  std::vector<Fpfh> leaf_rows_;
-  std::vector<std::size_t> original_;  ///< leaf slot → row index
-  DescriptorAdaptor adaptor_;
-  DescriptorIndex index_;
-};
-
 std::vector<std::uint32_t> nearest_all(const std::vector<Fpfh>& queries, const std::vector<Fpfh>& candidates, int threads) {
   std::vector<std::uint32_t> nearest(queries.size(), 0);
-  const DescriptorTree tree(candidates);
+  const detail::DescriptorTree tree(candidates);
   for_each_chunk(queries.size(), threads, [&](std::size_t, std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) nearest[i] = tree.nearest(queries[i]);
   });

@@ -1,16 +1,20 @@
 // KdTree against brute force: nearest, k nearest and radius queries on random points with
 // planted duplicates, including the tie rule (equal distances go to the lower index); the
 // bounded queries; WarmMatcher against KdTree::nearest along ICP-like paths; RadiusGrid (FPFH's
-// neighbourhoods) against KdTree::hybrid.
+// neighbourhoods) against KdTree::hybrid; the 33-D DescriptorTree (FPFH matching) and its
+// four-lane kernels against brute force and the reference sum.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <vector>
 
 #include "../registration/color6d_kdtree.hpp"  // private to registration/: tested white-box here
+#include "../registration/descriptor_tree.hpp"  // likewise
 #include "../registration/radius_grid.hpp"     // likewise
 #include "synthreg/registration/kdtree.hpp"
 
@@ -277,6 +281,88 @@ TEST(RegKdTree, ColorTreeBoundedSearchIsTheUnboundedOneWhereItMatters) {
   }
   EXPECT_GT(bounded_false, 100u);  // the bound does cut searches short
   EXPECT_GT(both_found, 100u);
+}
+
+/// 33-D rows: continuous values of mixed magnitude (so that the order of the additions shows in
+/// the last bits), rows drawn from a small set of values (many exact ties and duplicates), and
+/// zero rows.
+std::vector<Fpfh> random_descriptors(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::uniform_int_distribution<int> small(0, 2);
+  std::vector<Fpfh> rows(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t d = 0; d < rows[i].size(); ++d) {
+      if (i % 3 == 1) rows[i][d] = 50.0 * small(rng);
+      else rows[i][d] = 100.0 * u(rng) * std::pow(10.0, -6.0 * u(rng));
+    }
+    if (i % 11 == 5) rows[i].fill(0.0);
+    if (i % 7 == 6) rows[i] = rows[i / 2];
+  }
+  return rows;
+}
+
+TEST(RegKdTree, DescriptorKernelsAreTheReferenceSum) {
+  // Every lane of both kernels must be descriptor_distance bit for bit. The inputs are such that
+  // the order of the additions matters: a plain bin-by-bin sum differs from the reference in the
+  // last bits for many of these pairs, so a kernel that summed in another order would fail.
+  const std::vector<Fpfh> rows = random_descriptors(400, 3), queries_ = random_descriptors(50, 4);
+  std::vector<double> group(detail::kDescriptorLanes * kFpfhBins);
+  std::size_t order_matters = 0, checked = 0;
+  for (const Fpfh& q : queries_)
+    for (std::size_t first = 0; first + detail::kDescriptorLanes <= rows.size(); first += detail::kDescriptorLanes) {
+      for (std::size_t lane = 0; lane < detail::kDescriptorLanes; ++lane)
+        for (std::size_t d = 0; d < kFpfhBins; ++d) group[d * detail::kDescriptorLanes + lane] = rows[first + lane][d];
+      double portable[detail::kDescriptorLanes], avx[detail::kDescriptorLanes];
+      detail::group_distances_portable(q.data(), group.data(), portable);
+      if (detail::descriptor_avx_supported()) detail::group_distances_avx(q.data(), group.data(), avx);
+      for (std::size_t lane = 0; lane < detail::kDescriptorLanes; ++lane) {
+        const Fpfh& r = rows[first + lane];
+        const double reference = detail::descriptor_distance(q, r);
+        double plain = 0.0;
+        for (std::size_t d = 0; d < kFpfhBins; ++d) plain += (q[d] - r[d]) * (q[d] - r[d]);
+        order_matters += plain != reference;
+        ++checked;
+        ASSERT_EQ(portable[lane], reference) << "row " << first + lane;
+        if (detail::descriptor_avx_supported()) {
+          ASSERT_EQ(avx[lane], reference) << "row " << first + lane;
+        }
+      }
+    }
+  EXPECT_GT(order_matters, checked / 10) << "the inputs do not tell summation orders apart";
+  std::printf("[ measured ] %zu of %zu distances differ between bin-by-bin and blocked sums; AVX kernel %s\n",
+              order_matters, checked, detail::descriptor_avx_supported() ? "checked" : "not available");
+}
+
+TEST(RegKdTree, DescriptorTreeIsBruteForce) {
+  // Nearest row by descriptor_distance, ties to the lower index, for every size from a lone leaf
+  // to a deep tree, queries that are rows (distance 0, duplicated rows: ties), zero rows and
+  // fresh draws; with the AVX and the portable kernel.
+  for (const std::size_t n : {std::size_t{1}, std::size_t{3}, std::size_t{17}, std::size_t{64}, std::size_t{65},
+                              std::size_t{300}, std::size_t{3000}}) {
+    const std::vector<Fpfh> rows = random_descriptors(n, static_cast<unsigned>(n));
+    std::vector<Fpfh> asked = random_descriptors(200, static_cast<unsigned>(n + 1));
+    asked.insert(asked.end(), rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
+    for (const bool avx : {true, false}) {
+      const detail::DescriptorTree tree(rows, avx);
+      std::size_t mismatches = 0, ties = 0;
+      for (const Fpfh& q : asked) {
+        double best = std::numeric_limits<double>::infinity();
+        std::uint32_t at = 0, equal = 0;
+        for (std::size_t j = 0; j < rows.size(); ++j) {
+          const double d = detail::descriptor_distance(q, rows[j]);
+          if (d < best) best = d, at = static_cast<std::uint32_t>(j), equal = 1;
+          else if (d == best) ++equal;
+        }
+        ties += equal > 1;
+        mismatches += tree.nearest(q) != at;
+      }
+      EXPECT_EQ(mismatches, 0u) << n << " rows, avx " << avx;
+      if (n >= 300) {
+        EXPECT_GT(ties, 20u) << "the queries must include ties";
+      }
+    }
+  }
 }
 
 TEST(RegKdTree, EmptyTree) {
