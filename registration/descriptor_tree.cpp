@@ -23,7 +23,7 @@ namespace {
 
 static_assert(kFpfhBins == 33, "the kernels below are written for 8 blocks of four bins and a 33rd");
 constexpr std::size_t kGroupDoubles = kFpfhBins * kDescriptorLanes;  ///< one transposed group
-constexpr std::size_t kLeafSize = 64;                                 ///< nanoflann's leaf_max_size here
+constexpr std::size_t kLeafSize = kDescriptorLeafSize;
 constexpr std::size_t kLeafGroups = kLeafSize / kDescriptorLanes;     ///< groups per kernel call
 
 /// nanoflann's view of a list of descriptors (for the build only).
@@ -91,8 +91,9 @@ void leaf_portable(const double* q, const double* g, std::size_t groups, double*
 }
 
 #if SYNTHREG_DESCRIPTOR_AVX
-// Only additions, subtractions and products: no FMA is enabled, so nothing can be contracted and
-// each lane rounds exactly as the scalar sum does. One register a group.
+// Only additions, subtractions and products, and the file is compiled with -ffp-contract=off, so
+// nothing is fused into an FMA and each lane rounds exactly as the scalar sum does. One register a
+// group.
 template <std::size_t G>
 __attribute__((target("avx"))) void groups_avx(const double* q, const double* g, double* out) {
   __m256d total[G], block[G];
@@ -135,13 +136,15 @@ double descriptor_distance(const Fpfh& a, const Fpfh& b) {
   return total + sq(32);
 }
 
-void group_distances_portable(const double* query, const double* group, double* out) { leaf_portable(query, group, 1, out); }
+void leaf_distances_portable(const double* query, const double* group, std::size_t groups, double* out) {
+  leaf_portable(query, group, groups, out);
+}
 
-void group_distances_avx(const double* query, const double* group, double* out) {
+void leaf_distances_avx(const double* query, const double* group, std::size_t groups, double* out) {
 #if SYNTHREG_DESCRIPTOR_AVX
-  leaf_avx(query, group, 1, out);
+  leaf_avx(query, group, groups, out);
 #else
-  leaf_portable(query, group, 1, out);
+  leaf_portable(query, group, groups, out);
 #endif
 }
 
@@ -186,9 +189,11 @@ struct DescriptorTree::Impl {
   }
 
   /// nanoflann's searchLevel (1.4), with its leaf loop four points at a time.
-  void search(const Node* node, double mindistsq, double* dists, const double* query, TieKnnResult& result) const {
+  void search(const Node* node, double mindistsq, double* dists, const double* query, TieKnnResult& result,
+              std::size_t& evaluated) const {
     if (node->child1 == nullptr && node->child2 == nullptr) {
       const std::size_t left = node->node_type.lr.left, count = node->node_type.lr.right - left;
+      evaluated += count;
       const double worst = result.worstDist();
       const double* group = groups.data() + std::size_t{first_group[left]} * kGroupDoubles;
       for (std::size_t done = 0; done < count; done += kLeafSize, group += kLeafGroups * kGroupDoubles) {
@@ -208,11 +213,11 @@ struct DescriptorTree::Impl {
     const Node* best = low_first ? node->child1 : node->child2;
     const Node* other = low_first ? node->child2 : node->child1;
     const double cut = low_first ? (val - sub.divhigh) * (val - sub.divhigh) : (val - sub.divlow) * (val - sub.divlow);
-    search(best, mindistsq, dists, query, result);
+    search(best, mindistsq, dists, query, result, evaluated);
     const double dst = dists[idx];
     mindistsq = mindistsq + cut - dst;
     dists[idx] = cut;
-    if (mindistsq <= result.worstDist()) search(other, mindistsq, dists, query, result);
+    if (mindistsq <= result.worstDist()) search(other, mindistsq, dists, query, result, evaluated);
     dists[idx] = dst;
   }
 };
@@ -223,8 +228,8 @@ DescriptorTree::DescriptorTree(const std::vector<Fpfh>& rows, bool use_avx) : im
   std::vector<Fpfh> leaf_rows;
   to_leaf_order(impl_->index, rows, leaf_rows, impl_->original);
   impl_->first_group.assign(rows.size(), 0);
-  impl_->groups.reserve((rows.size() + rows.size() / 2) * kFpfhBins);
   impl_->lay_out(impl_->index.root_node, leaf_rows);
+  impl_->adaptor.rows = nullptr;  // the build's only reader; the index is not searched through it
 #if SYNTHREG_DESCRIPTOR_AVX
   if (use_avx && descriptor_avx_supported()) impl_->kernel = leaf_avx;
 #else
@@ -234,7 +239,16 @@ DescriptorTree::DescriptorTree(const std::vector<Fpfh>& rows, bool use_avx) : im
 
 DescriptorTree::~DescriptorTree() = default;
 
-std::uint32_t DescriptorTree::nearest(const Fpfh& query) const {
+bool DescriptorTree::uses_avx() const {
+#if SYNTHREG_DESCRIPTOR_AVX
+  return impl_->kernel == leaf_avx;
+#else
+  return false;
+#endif
+}
+
+std::uint32_t DescriptorTree::nearest(const Fpfh& query, std::size_t* evaluated) const {
+  if (impl_->original.empty()) return 0;
   std::size_t index = 0;
   double squared = 0.0;
   TieKnnResult result(1, &index, &squared, impl_->original.data());
@@ -246,7 +260,9 @@ std::uint32_t DescriptorTree::nearest(const Fpfh& query) const {
     if (query[d] < box.low) mindistsq += dists[d] = (query[d] - box.low) * (query[d] - box.low);
     if (query[d] > box.high) mindistsq += dists[d] = (query[d] - box.high) * (query[d] - box.high);
   }
-  impl_->search(impl_->index.root_node, mindistsq, dists.data(), query.data(), result);
+  std::size_t count = 0;
+  impl_->search(impl_->index.root_node, mindistsq, dists.data(), query.data(), result, count);
+  if (evaluated != nullptr) *evaluated = count;
   return static_cast<std::uint32_t>(index);
 }
 

@@ -23,17 +23,23 @@ namespace synthreg::reg::detail {
 
 /// Points per group of the transposed leaf layout.
 inline constexpr std::size_t kDescriptorLanes = 4;
+/// nanoflann's leaf_max_size for the descriptor tree: with four-lane leaves the inner nodes are
+/// the cost, and 64 beat 16 and 32 (docs/results/peers.md "Global methods").
+inline constexpr std::size_t kDescriptorLeafSize = 64;
 
-/// Distances from `query` to the four points of one transposed group (`group[d * 4 + lane]` is bin
-/// d of the group's point `lane`), written to out[0..4). The portable kernel uses SSE2 (the x86-64
-/// baseline) where the compiler targets it; the AVX one exists only on x86-64 and may be called
-/// only where descriptor_avx_supported() is true. Both give descriptor_distance's values.
-void group_distances_portable(const double* query, const double* group, double* out);
-void group_distances_avx(const double* query, const double* group, double* out);
+/// Distances from `query` to the points of `groups` consecutive transposed groups of four
+/// (`group[g * 132 + d * 4 + lane]` is bin d of point `lane` of group g), written to
+/// out[0..4·groups). The portable kernel uses SSE2 (the x86-64 baseline) where the compiler
+/// targets it; the AVX one exists only on x86-64 and may be called only where
+/// descriptor_avx_supported() is true. Both give descriptor_distance's values: this file is
+/// compiled with -ffp-contract=off (registration/CMakeLists.txt), so no product and sum can be
+/// fused into an FMA even when the build targets a CPU that has them.
+void leaf_distances_portable(const double* query, const double* group, std::size_t groups, double* out);
+void leaf_distances_avx(const double* query, const double* group, std::size_t groups, double* out);
 [[nodiscard]] bool descriptor_avx_supported();
 
-/// Exact nearest-descriptor search over `rows` (copied; the tree does not keep a reference). Built
-/// once, queried from several threads.
+/// Exact nearest-descriptor search over `rows` (copied into the tree's own layout; no reference
+/// to `rows` is kept). Built once, queried from several threads.
 class DescriptorTree {
  public:
   /// `use_avx`: the AVX kernel when the CPU has it (tests turn it off to cover the portable one).
@@ -42,9 +48,12 @@ class DescriptorTree {
   DescriptorTree(const DescriptorTree&) = delete;
   DescriptorTree& operator=(const DescriptorTree&) = delete;
 
-  /// Index of the row nearest to `query` (descriptor_distance; ties to the lower index). Rows
-  /// must not be empty.
-  [[nodiscard]] std::uint32_t nearest(const Fpfh& query) const;
+  /// Index of the row nearest to `query` (descriptor_distance; ties to the lower index); 0 when
+  /// the tree is empty. `evaluated`, when given, receives the number of distances computed (the
+  /// leaf points visited: nanoflann's own search visits the same ones; tests compare them).
+  [[nodiscard]] std::uint32_t nearest(const Fpfh& query, std::size_t* evaluated = nullptr) const;
+  /// Whether the AVX kernel is in use.
+  [[nodiscard]] bool uses_avx() const;
 
  private:
   struct Impl;

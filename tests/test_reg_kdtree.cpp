@@ -13,8 +13,11 @@
 #include <random>
 #include <vector>
 
+#include <nanoflann.hpp>
+
 #include "../registration/color6d_kdtree.hpp"  // private to registration/: tested white-box here
 #include "../registration/descriptor_tree.hpp"  // likewise
+#include "../registration/tie_knn.hpp"          // likewise
 #include "../registration/radius_grid.hpp"     // likewise
 #include "synthreg/registration/kdtree.hpp"
 
@@ -302,67 +305,140 @@ std::vector<Fpfh> random_descriptors(std::size_t n, unsigned seed) {
   return rows;
 }
 
+/// Rows of low intrinsic dimension: two bins vary (on a coarse grid, so many rows tie), the rest
+/// are 0 — the data a KD-tree prunes most, where a pruning test that is off shows.
+std::vector<Fpfh> flat_descriptors(std::size_t n, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> grid(0, 40);
+  std::vector<Fpfh> rows(n);
+  for (Fpfh& r : rows) {
+    r.fill(0.0);
+    r[3] = 2.5 * grid(rng);
+    r[17] = 2.5 * grid(rng);
+  }
+  return rows;
+}
+
+/// `rows` as consecutive transposed groups of four, zero-padded.
+std::vector<double> transposed_groups(const std::vector<Fpfh>& rows) {
+  const std::size_t groups = (rows.size() + detail::kDescriptorLanes - 1) / detail::kDescriptorLanes;
+  std::vector<double> out(groups * detail::kDescriptorLanes * kFpfhBins, 0.0);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    for (std::size_t d = 0; d < kFpfhBins; ++d)
+      out[(i / detail::kDescriptorLanes) * detail::kDescriptorLanes * kFpfhBins + d * detail::kDescriptorLanes +
+          i % detail::kDescriptorLanes] = rows[i][d];
+  return out;
+}
+
 TEST(RegKdTree, DescriptorKernelsAreTheReferenceSum) {
-  // Every lane of both kernels must be descriptor_distance bit for bit. The inputs are such that
-  // the order of the additions matters: a plain bin-by-bin sum differs from the reference in the
-  // last bits for many of these pairs, so a kernel that summed in another order would fail.
-  const std::vector<Fpfh> rows = random_descriptors(400, 3), queries_ = random_descriptors(50, 4);
-  std::vector<double> group(detail::kDescriptorLanes * kFpfhBins);
+  // Every lane of both kernels, for 1 to 16 groups at once (each group count takes its own code
+  // path), must be descriptor_distance bit for bit. The inputs are such that the order of the
+  // additions matters: a plain bin-by-bin sum differs from the reference in the last bits for many
+  // of these pairs, so a kernel that summed in another order would fail.
+  const std::vector<Fpfh> rows = random_descriptors(64, 3), asked = random_descriptors(50, 4);
+  const std::vector<double> groups = transposed_groups(rows);
   std::size_t order_matters = 0, checked = 0;
-  for (const Fpfh& q : queries_)
-    for (std::size_t first = 0; first + detail::kDescriptorLanes <= rows.size(); first += detail::kDescriptorLanes) {
-      for (std::size_t lane = 0; lane < detail::kDescriptorLanes; ++lane)
-        for (std::size_t d = 0; d < kFpfhBins; ++d) group[d * detail::kDescriptorLanes + lane] = rows[first + lane][d];
-      double portable[detail::kDescriptorLanes], avx[detail::kDescriptorLanes];
-      detail::group_distances_portable(q.data(), group.data(), portable);
-      if (detail::descriptor_avx_supported()) detail::group_distances_avx(q.data(), group.data(), avx);
-      for (std::size_t lane = 0; lane < detail::kDescriptorLanes; ++lane) {
-        const Fpfh& r = rows[first + lane];
-        const double reference = detail::descriptor_distance(q, r);
+  for (const Fpfh& q : asked)
+    for (std::size_t count = 1; count <= rows.size() / detail::kDescriptorLanes; ++count) {
+      std::vector<double> portable(count * detail::kDescriptorLanes), avx(count * detail::kDescriptorLanes);
+      detail::leaf_distances_portable(q.data(), groups.data(), count, portable.data());
+      if (detail::descriptor_avx_supported()) detail::leaf_distances_avx(q.data(), groups.data(), count, avx.data());
+      for (std::size_t i = 0; i < count * detail::kDescriptorLanes; ++i) {
+        const double reference = detail::descriptor_distance(q, rows[i]);
         double plain = 0.0;
-        for (std::size_t d = 0; d < kFpfhBins; ++d) plain += (q[d] - r[d]) * (q[d] - r[d]);
+        for (std::size_t d = 0; d < kFpfhBins; ++d) plain += (q[d] - rows[i][d]) * (q[d] - rows[i][d]);
         order_matters += plain != reference;
         ++checked;
-        ASSERT_EQ(portable[lane], reference) << "row " << first + lane;
+        ASSERT_EQ(portable[i], reference) << "row " << i << " of " << count << " groups";
         if (detail::descriptor_avx_supported()) {
-          ASSERT_EQ(avx[lane], reference) << "row " << first + lane;
+          ASSERT_EQ(avx[i], reference) << "row " << i << " of " << count << " groups";
         }
       }
     }
   EXPECT_GT(order_matters, checked / 10) << "the inputs do not tell summation orders apart";
-  std::printf("[ measured ] %zu of %zu distances differ between bin-by-bin and blocked sums; AVX kernel %s\n",
-              order_matters, checked, detail::descriptor_avx_supported() ? "checked" : "not available");
+  std::printf("[ measured ] %zu of %zu distances differ between bin-by-bin and blocked sums\n", order_matters, checked);
+  if (!detail::descriptor_avx_supported()) GTEST_SKIP() << "no AVX on this CPU: only the portable kernel was checked";
 }
 
-TEST(RegKdTree, DescriptorTreeIsBruteForce) {
+/// nanoflann's own search over the same rows, counting the distances it computes (its metric is
+/// descriptor_distance's sum, so the answers are comparable too).
+struct CountedRows {
+  const std::vector<Fpfh>* rows;
+  mutable std::size_t calls = 0;
+  [[nodiscard]] std::size_t kdtree_get_point_count() const { return rows->size(); }
+  [[nodiscard]] double kdtree_get_pt(std::size_t i, std::size_t dim) const { return (*rows)[i][dim]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox& /*bb*/) const {
+    return false;
+  }
+};
+struct CountingL2 {
+  using ElementType = double;
+  using DistanceType = double;
+  const CountedRows& source;
+  explicit CountingL2(const CountedRows& s) : source(s) {}
+  [[nodiscard]] double evalMetric(const double* a, std::size_t b, std::size_t /*size*/) const {
+    ++source.calls;
+    Fpfh q;
+    std::copy(a, a + kFpfhBins, q.begin());
+    return detail::descriptor_distance(q, (*source.rows)[b]);
+  }
+  template <typename U, typename V>
+  [[nodiscard]] double accum_dist(const U a, const V b, std::size_t /*dim*/) const {
+    return (a - b) * (a - b);
+  }
+};
+
+TEST(RegKdTree, DescriptorTreeIsBruteForceAndNanoflannsWalk) {
   // Nearest row by descriptor_distance, ties to the lower index, for every size from a lone leaf
   // to a deep tree, queries that are rows (distance 0, duplicated rows: ties), zero rows and
-  // fresh draws; with the AVX and the portable kernel.
-  for (const std::size_t n : {std::size_t{1}, std::size_t{3}, std::size_t{17}, std::size_t{64}, std::size_t{65},
-                              std::size_t{300}, std::size_t{3000}}) {
-    const std::vector<Fpfh> rows = random_descriptors(n, static_cast<unsigned>(n));
-    std::vector<Fpfh> asked = random_descriptors(200, static_cast<unsigned>(n + 1));
-    asked.insert(asked.end(), rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
-    for (const bool avx : {true, false}) {
-      const detail::DescriptorTree tree(rows, avx);
-      std::size_t mismatches = 0, ties = 0;
-      for (const Fpfh& q : asked) {
-        double best = std::numeric_limits<double>::infinity();
-        std::uint32_t at = 0, equal = 0;
-        for (std::size_t j = 0; j < rows.size(); ++j) {
-          const double d = detail::descriptor_distance(q, rows[j]);
-          if (d < best) best = d, at = static_cast<std::uint32_t>(j), equal = 1;
-          else if (d == best) ++equal;
+  // fresh draws; with the AVX and the portable kernel. And the walk is nanoflann's: the same
+  // tree searched by nanoflann itself computes exactly as many distances for every query, so a
+  // pruning test that is too strict (wrong answers only on rare data) or too loose (slower, the
+  // same answers) fails here.
+  for (const bool flat : {false, true})
+    for (const std::size_t n : {std::size_t{1}, std::size_t{3}, std::size_t{17}, std::size_t{64}, std::size_t{65},
+                                std::size_t{300}, std::size_t{3000}}) {
+      const auto make = flat ? flat_descriptors : random_descriptors;
+      const std::vector<Fpfh> rows = make(n, static_cast<unsigned>(n));
+      std::vector<Fpfh> asked = make(300, static_cast<unsigned>(n + 1));
+      asked.insert(asked.end(), rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(std::min<std::size_t>(n, 200)));
+      CountedRows counted{&rows};
+      nanoflann::KDTreeSingleIndexAdaptor<CountingL2, CountedRows, kFpfhBins, std::size_t> theirs(
+          kFpfhBins, counted, nanoflann::KDTreeSingleIndexAdaptorParams(detail::kDescriptorLeafSize));
+      std::vector<std::size_t> identity(n);
+      std::iota(identity.begin(), identity.end(), std::size_t{0});
+      for (const bool avx : {true, false}) {
+        const detail::DescriptorTree tree(rows, avx);
+        EXPECT_EQ(tree.uses_avx(), avx && detail::descriptor_avx_supported());
+        std::size_t mismatches = 0, ties = 0, walks_differ = 0;
+        for (const Fpfh& q : asked) {
+          double best = std::numeric_limits<double>::infinity();
+          std::uint32_t at = 0, equal = 0;
+          for (std::size_t j = 0; j < rows.size(); ++j) {
+            const double d = detail::descriptor_distance(q, rows[j]);
+            if (d < best) best = d, at = static_cast<std::uint32_t>(j), equal = 1;
+            else if (d == best) ++equal;
+          }
+          ties += equal > 1;
+          std::size_t evaluated = 0;
+          mismatches += tree.nearest(q, &evaluated) != at;
+          std::size_t their_index = 0;
+          double their_distance = 0.0;
+          detail::TieKnnResult result(1, &their_index, &their_distance, identity.data());
+          counted.calls = 0;
+          theirs.findNeighbors(result, q.data(), nanoflann::SearchParams());
+          walks_differ += counted.calls != evaluated || their_index != at;
         }
-        ties += equal > 1;
-        mismatches += tree.nearest(q) != at;
-      }
-      EXPECT_EQ(mismatches, 0u) << n << " rows, avx " << avx;
-      if (n >= 300) {
-        EXPECT_GT(ties, 20u) << "the queries must include ties";
+        EXPECT_EQ(mismatches, 0u) << n << " rows, flat " << flat << ", avx " << avx;
+        EXPECT_EQ(walks_differ, 0u) << n << " rows, flat " << flat << ", avx " << avx;
+        if (n >= 300) {
+          EXPECT_GT(ties, 20u) << "the queries must include ties";
+        }
       }
     }
-  }
+  const detail::DescriptorTree empty(std::vector<Fpfh>{});
+  EXPECT_EQ(empty.nearest(Fpfh{}), 0u);
 }
 
 TEST(RegKdTree, EmptyTree) {
