@@ -3,6 +3,7 @@
 #include "synthreg/noise/kinect_v1.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 #include <span>
@@ -13,8 +14,8 @@
 #include <tbb/task_arena.h>
 
 #include "synthreg/error.hpp"
+#include "synthreg/normal_sampler.hpp"
 #include "synthreg/params.hpp"
-#include "synthreg/rng.hpp"
 #include "synthreg/sensor_noise.hpp"
 
 namespace synthreg {
@@ -48,32 +49,6 @@ Vec3f sample_color_row(const std::vector<Vec3f>& image, int w, int h, double x, 
   return (1.f - ax) * image[row + static_cast<std::size_t>(x0)] + ax * image[row + static_cast<std::size_t>(x1)];
 }
 
-/// The three standard normals of one pixel: lateral jitter (u, v) and axial noise.
-struct PixelNormals {
-  double u = 0.0, v = 0.0, axial = 0.0;
-};
-
-/// PixelNormals of item `index` from one Philox block: Box-Muller twice (Box & Muller 1958),
-/// the cosine and sine branch of the first pair and the cosine of the second. The 128 bits
-/// split into two 40-bit radius uniforms and two 24-bit angle uniforms, all on the open
-/// interval (0, 1): the radius reaches sqrt(-2 ln 2^-41) = 7.5 σ (a tail of 5e-14 left out,
-/// 8.6 σ with 53 bits) and the angle grid is 2π/2^24, so the draws are standard normals to
-/// well beyond anything a dataset can resolve, at one block instead of two.
-PixelNormals pixel_normals(const KeyedRng& rng, std::uint64_t index) {
-  const auto w = rng.bits(index, 0);
-  const auto open_unit_40 = [](std::uint64_t x) { return (static_cast<double>(x) + 0.5) * 0x1p-40; };
-  const auto open_unit_24 = [](std::uint64_t x) { return (static_cast<double>(x) + 0.5) * 0x1p-24; };
-  const std::uint64_t radius_a = (std::uint64_t{w[0]} << 8) | (w[2] >> 24);
-  const std::uint64_t radius_b = (std::uint64_t{w[1]} << 8) | ((w[2] >> 16) & 0xFFu);
-  const std::uint64_t angle_a = (std::uint64_t{w[2] & 0xFFFFu} << 8) | (w[3] >> 24);
-  const std::uint64_t angle_b = w[3] & 0xFFFFFFu;
-  const double ra = std::sqrt(-2.0 * std::log(open_unit_40(radius_a)));
-  const double rb = std::sqrt(-2.0 * std::log(open_unit_40(radius_b)));
-  const double aa = 2.0 * std::numbers::pi * open_unit_24(angle_a);
-  const double ab = 2.0 * std::numbers::pi * open_unit_24(angle_b);
-  return {ra * std::cos(aa), ra * std::sin(aa), rb * std::cos(ab)};
-}
-
 /// Where pixel (u, v)'s shadow ray goes in the ray array: 4x4 pixel blocks in raster order of
 /// blocks, raster order inside a block, so that each 16-ray packet of
 /// `RayCaster::occluded_coherent` is one block (coherent: one origin, neighbouring directions).
@@ -96,6 +71,42 @@ struct Scratch {
   std::vector<WorldRay> rays;            ///< shadow ray of each pixel, in 4x4 block order (ShadowSlots)
   std::vector<std::uint8_t> blocked;     ///< its answer, same order
   Frame rgb;                             ///< the colour camera's render
+  std::vector<double> step_depth;        ///< DisparitySteps: s f b / d
+  std::vector<double> step_shift;        ///< DisparitySteps: f offset / float(s f b / d)
+};
+
+/// The quotients of steps 4 and 5 and of the colour registration for every integer disparity
+/// step d whose depth s f b / d can lie in the working range: z_out(d) = s f b / d and the
+/// colour camera's shift f rgb_offset_x / z_out (z_out as stored, in float). Looked up instead
+/// of divided per pixel; the entries are those very divisions, so the output is the same. Empty
+/// (every d divides) when the range has no finite bound in d (min_depth = 0) or is too wide.
+struct DisparitySteps {
+  std::int64_t first = 0;  ///< d of entry 0
+  std::span<const double> depth, shift;
+
+  DisparitySteps(double sfb, double fx_offset, double min_depth, double max_depth, std::vector<double>& depth_buffer,
+                 std::vector<double>& shift_buffer) {
+    constexpr double kMaxEntries = 1 << 16;
+    if (!(min_depth > 0.0) || !(sfb / min_depth - sfb / max_depth < kMaxEntries)) return;
+    // One step of margin each way, so that every step whose depth is in the range has an entry;
+    // a step without one still divides, so the margin is for speed, not for correctness.
+    first = std::max<std::int64_t>(1, static_cast<std::int64_t>(sfb / max_depth) - 1);
+    const auto last = static_cast<std::int64_t>(sfb / min_depth) + 2;
+    const auto count = static_cast<std::size_t>(last - first + 1);
+    depth_buffer.resize(count);
+    shift_buffer.resize(count);
+    for (std::size_t e = 0; e < count; ++e) {
+      depth_buffer[e] = sfb / static_cast<double>(first + static_cast<std::int64_t>(e));
+      shift_buffer[e] = fx_offset / static_cast<double>(static_cast<float>(depth_buffer[e]));
+    }
+    depth = depth_buffer;
+    shift = shift_buffer;
+  }
+  /// Entry of step d, or -1 if d has none.
+  [[nodiscard]] std::ptrdiff_t entry(std::int64_t d) const {
+    const std::int64_t e = d - first;
+    return e >= 0 && e < static_cast<std::int64_t>(depth.size()) ? static_cast<std::ptrdiff_t>(e) : -1;
+  }
 };
 
 }  // namespace
@@ -190,12 +201,18 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   const Vec3d t_world_camera = context.T_world_camera.topRightCorner<3, 1>();
   const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
   const double inv_fx = 1.0 / k.fx, inv_fy = 1.0 / k.fy;
-  // Steps 1a and 1b by block rows (4 image rows, one row of 16-ray packets): a block row's
-  // shadow rays are cast right after they are built, while they are still in cache, in the
-  // same pass (ray order and answers as one batch over the image).
+  // Steps 1a and 1b by batches of kBlockRows block rows (a block row: 4 image rows, one row of
+  // 16-ray packets): a batch's shadow rays are cast right after they are built, while they are
+  // still in cache (640 packets, 650 kB at 640 px), in the same pass (ray order and answers as one
+  // batch over the image). Batches of 4 rather than 1 block row enter the caster's arena 30
+  // times a VGA view instead of 120, each entry a point where one thread could wait for the
+  // other (with the parallel allocation below, kinect_v1 ≈ 9 % faster on two threads and the
+  // same on one: docs/sensors/kinect_v1.md "Cost").
   const auto step_1 = [&] {
-    for_rows(arena, slot.blocks_y, [&](int block_row) {
-      for (int v = 4 * block_row; v < 4 * block_row + 4; ++v)
+    constexpr int kBlockRows = 4;
+    for_rows(arena, (slot.blocks_y + kBlockRows - 1) / kBlockRows, [&](int batch) {
+      const int block_row = kBlockRows * batch, block_rows = std::min(kBlockRows, slot.blocks_y - block_row);
+      for (int v = 4 * block_row; v < 4 * (block_row + block_rows); ++v)
         for (int u = 0; u < 4 * slot.blocks_x; ++u) {
           WorldRay& ray = rays[slot(u, v)];
           ray = WorldRay{projector, Vec3d::Zero(), 0.0, 0.0};
@@ -214,8 +231,8 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
           const Vec3d p_world = R_world_camera * (static_cast<double>(exact.depth[i]) * ray_z1) + t_world_camera;
           ray = WorldRay{projector, p_world - projector, 0.0, 1.0 - shadow_epsilon_};
         }
-      // Step 1b: this block row's shadow rays as coherent packets of one 4x4 block each.
-      const std::size_t first = slot(0, 4 * block_row), count = 16 * static_cast<std::size_t>(slot.blocks_x);
+      // Step 1b: this batch's shadow rays as coherent packets of one 4x4 block each.
+      const std::size_t first = slot(0, 4 * block_row), count = 16 * static_cast<std::size_t>(slot.blocks_x * block_rows);
       context.caster.occluded_coherent(std::span<const WorldRay>(rays).subspan(first, count),
                                        std::span<std::uint8_t>(blocked).subspan(first, count));
     });
@@ -225,15 +242,16 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   // merged into `measurable` first: one pass over the image (and one wait for it) less.
   const auto decodable = [&](int u, int v) { return measurable[exact.index(u, v)] != 0 && blocked[slot(u, v)] == 0; };
 
-  // Steps 2-5 per pixel.
-  const KeyedRng noise_rng(context.seed, context.view, RngStream::kDepthNoise);  // lateral and axial, pixel_normals
-  // Step 4 as z = (s f b) / round(s f b / z): one division each way (s = subpixel).
+  // Steps 2-5 per pixel. Three standard normals a pixel (ziggurat, normal_sampler.hpp), keyed by
+  // its index: lateral u, lateral v, axial.
+  const NormalSampler noise(context.seed, context.view, RngStream::kDepthNoise);
+  // Step 4 as z = (s f b) / round(s f b / z) (s = subpixel): one division to the disparity, the
+  // way back looked up in `disparity` for every step inside the working range.
   const double sfb = subpixel_ * k.fx * baseline_;
   const double half_pi = std::numbers::pi / 2;
   const double fx_offset = k.fx * rgb_offset_x_;
+  const DisparitySteps disparity(sfb, fx_offset, min_depth_, max_depth_, scratch.step_depth, scratch.step_shift);
   Measurement m;
-  m.depth.assign(n, 0.f);
-  m.valid.assign(n, 0);
 
   // Colour camera: same intrinsics and orientation, offset rgb_offset_x along IR +x, rendered
   // first so that the registration below runs in the same pass as the depth steps.
@@ -248,15 +266,23 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
     options.buffers = RenderBuffers::kColorMeasurement;
     context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
   };
-  // The colour camera does not depend on step 1, so both run at once: a thread that would wait
-  // for the other at the end of one of them works on the other one instead.
-  if (offset_colour) arena.execute([&] { tbb::parallel_invoke(render_colour, step_1); });
-  else step_1();
-  if (offset_colour) m.color.assign(n, Vec3f::Zero());
-  else m.color = exact.color;  // color_from_ir=1: the exact colour of the IR centre
+  // The output buffers (allocated and filled: 5.5 MB at 640x480), the colour camera and step 1
+  // do not depend on each other, so they run at once: a thread that would wait for the other at
+  // the end of one of them works on another one instead.
+  const auto allocate_output = [&] {
+    m.depth.assign(n, 0.f);
+    m.valid.assign(n, 0);
+    if (offset_colour) m.color.assign(n, Vec3f::Zero());
+    else m.color = exact.color;  // color_from_ir=1: the exact colour of the IR centre
+  };
+  arena.execute([&] {
+    if (offset_colour) tbb::parallel_invoke(render_colour, step_1, allocate_output);
+    else tbb::parallel_invoke(step_1, allocate_output);
+  });
   for_rows(arena, h, [&](int v) {
     for (int u = 0; u < w; ++u) {
       const std::size_t i = exact.index(u, v);
+      std::ptrdiff_t step_entry = -1;  // the DisparitySteps entry of a measured pixel, if it has one
       // Steps 2-5: writes m.depth[i] and m.valid[i] when the pixel is measured.
       [&] {
         if (!decodable(u, v)) return;
@@ -265,9 +291,9 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
         // Step 2: lateral noise as a jittered lookup of the exact depth image (as Barron & Malik /
         // ICL-NUIM do with σ = 0.5 px; here σ_L(θ) = 0.8 + 0.035 g px from Nguyen 2012).
         const double s_lat = lateral_scale_ * (0.8 + 0.035 * g);
-        const PixelNormals normal = pixel_normals(noise_rng, i);
-        const double us = std::clamp(u + s_lat * normal.u, 0.0, static_cast<double>(w - 1));
-        const double vs = std::clamp(v + s_lat * normal.v, 0.0, static_cast<double>(h - 1));
+        const std::array<double, 3> normal = noise.three(i);
+        const double us = std::clamp(u + s_lat * normal[0], 0.0, static_cast<double>(w - 1));
+        const double vs = std::clamp(v + s_lat * normal[1], 0.0, static_cast<double>(h - 1));
         const int u0 = std::min(static_cast<int>(us), w - 1), v0 = std::min(static_cast<int>(vs), h - 1);
         const int u1 = std::min(u0 + 1, w - 1), v1 = std::min(v0 + 1, h - 1);
         const std::size_t q[4] = {exact.index(u0, v0), exact.index(u1, v0), exact.index(u0, v1), exact.index(u1, v1)};
@@ -293,14 +319,21 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
           inv = inv_depth[j];
         }
         // Step 3: axial noise in depth (Nguyen 2012), with θ of the pixel's own surface.
-        z += axial_scale_ * kinect_v1_sigma_axial_parts(z, std::sqrt(inv), g) * normal.axial;
+        z += axial_scale_ * kinect_v1_sigma_axial_parts(z, std::sqrt(inv), g) * normal[2];
         if (!(z > 0.0)) return;
         // Step 4: disparity quantisation (Khoshelham & Oude Elberink 2012: 1/8 px steps), in
         // steps of 1/subpixel px; rounding half away from zero as std::round (steps > 0).
         const double steps = sfb / z;
-        const double d_q = steps < 0x1p52 ? static_cast<double>(static_cast<std::int64_t>(steps + 0.5)) : steps;
-        if (!(d_q > 0.0)) return;
-        const double z_out = sfb / d_q;
+        double z_out = 0.0;
+        if (steps < 0x1p52) {
+          const auto d = static_cast<std::int64_t>(steps + 0.5);
+          if (d <= 0) return;
+          step_entry = disparity.entry(d);
+          z_out = step_entry >= 0 ? disparity.depth[static_cast<std::size_t>(step_entry)] : sfb / static_cast<double>(d);
+        } else {
+          if (!(steps > 0.0)) return;
+          z_out = sfb / steps;
+        }
         // Step 5: working range.
         if (z_out < min_depth_ || z_out > max_depth_) return;
         m.depth[i] = static_cast<float>(z_out);
@@ -313,6 +346,10 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
       // measurement use the exact surface so that the colour image stays complete.
       // The colour camera differs only by rgb_offset_x along x, so the point z * ray_z1(u, v)
       // projects to (u - fx * rgb_offset_x / z, v): a sample along the row.
+      if (m.valid[i] && step_entry >= 0) {
+        m.color[i] = sample_color_row(rgb.color, w, h, u - disparity.shift[static_cast<std::size_t>(step_entry)], v);
+        continue;
+      }
       const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
       if (!(z > 0.0)) continue;
       m.color[i] = sample_color_row(rgb.color, w, h, u - fx_offset / z, v);

@@ -3,6 +3,7 @@
 // determinism, thread independence, colour registration, parameter errors, and its cost.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -244,6 +245,22 @@ TEST(SensorKinectV1, DeterministicPerSeedAndView) {
   EXPECT_TRUE(same(a, capture(scene, {}, 7, 0).measured));
   EXPECT_NE(a.depth, capture(scene, {}, 7, 1).measured.depth);
   EXPECT_NE(a.depth, capture(scene, {}, 8, 0).measured.depth);
+}
+
+// Steps 4-5 and the colour registration look their quotients up per disparity step; with
+// min_depth = 0 there is no table and every pixel divides. No depth here comes near 0.5 m, so
+// the two must agree bit for bit (depth, validity and colour).
+TEST(SensorKinectV1, DisparityTableEqualsDivision) {
+  const Scene scene = step_scene_with_sphere();
+  const Mat4d T_world_camera = look_at({0.3, -0.2, -0.5}, {0, 0, 1.5}, {0, -1, 0});
+  const Capture table = capture(scene, {}, 13, 1, 0, T_world_camera);
+  const Measurement divided = capture(scene, {{"min_depth", "0"}}, 13, 1, 0, T_world_camera).measured;
+  EXPECT_GT(count_valid(table.measured), kK.pixel_count() / 2);
+  float nearest = 1e9f;
+  for (std::size_t i = 0; i < table.exact.size(); ++i)
+    if (table.exact.depth[i] > 0.f) nearest = std::min(nearest, table.exact.depth[i]);
+  ASSERT_GT(nearest, 0.6f);
+  EXPECT_TRUE(same(table.measured, divided));
 }
 
 TEST(SensorKinectV1, IndependentOfThreadCount) {
