@@ -16,6 +16,11 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(SynthregWarnings)
+# The same bits on every build: no product and sum fused into an FMA, whatever CPU the build
+# targets (-march=native, x86-64-v3), so the SIMD kernels that promise a scalar reference's exact
+# sums (registration/descriptor_tree.cpp, evaluator/metrics_cloud.cpp) and every determinism
+# claim hold there too. The x86-64 baseline has no FMA: there this changes no instruction.
+add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 
 # Every dependency is a Debian 12 package (scripts/install-deps lists them).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -10,10 +10,6 @@ target_include_directories(synthreg_registration PUBLIC
 target_link_libraries(synthreg_registration PUBLIC synthreg_core PRIVATE TBB::tbb nanoflann::nanoflann)
 target_compile_definitions(synthreg_registration PRIVATE SYNTHREG_VERSION="${PROJECT_VERSION}")
 synthreg_warnings(synthreg_registration)
-# The descriptor tree's SIMD kernels must sum exactly as nanoflann's scalar metric does
-# (descriptor_tree.hpp): no product and sum fused into an FMA, whatever CPU the build targets.
-set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/descriptor_tree.cpp PROPERTIES COMPILE_OPTIONS
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 
 # Peer backend: Open3D's own registration (libopen3d-dev 0.16) as the open3d_* methods
 # (registration/peers/, docs/registration.md "Peer backends"). AUTO: built when Open3D is found

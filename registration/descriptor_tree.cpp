@@ -91,7 +91,7 @@ void leaf_portable(const double* q, const double* g, std::size_t groups, double*
 }
 
 #if SYNTHREG_DESCRIPTOR_AVX
-// Only additions, subtractions and products, and the file is compiled with -ffp-contract=off, so
+// Only additions, subtractions and products, and the project is compiled with -ffp-contract=off, so
 // nothing is fused into an FMA and each lane rounds exactly as the scalar sum does. One register a
 // group.
 template <std::size_t G>

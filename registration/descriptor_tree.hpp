@@ -31,9 +31,9 @@ inline constexpr std::size_t kDescriptorLeafSize = 64;
 /// (`group[g * 132 + d * 4 + lane]` is bin d of point `lane` of group g), written to
 /// out[0..4·groups). The portable kernel uses SSE2 (the x86-64 baseline) where the compiler
 /// targets it; the AVX one exists only on x86-64 and may be called only where
-/// descriptor_avx_supported() is true. Both give descriptor_distance's values: this file is
-/// compiled with -ffp-contract=off (registration/CMakeLists.txt), so no product and sum can be
-/// fused into an FMA even when the build targets a CPU that has them.
+/// descriptor_avx_supported() is true. Both give descriptor_distance's values: the project is
+/// compiled with -ffp-contract=off (the top CMakeLists.txt), so no product and sum can be fused
+/// into an FMA even when the build targets a CPU that has them.
 void leaf_distances_portable(const double* query, const double* group, std::size_t groups, double* out);
 void leaf_distances_avx(const double* query, const double* group, std::size_t groups, double* out);
 [[nodiscard]] bool descriptor_avx_supported();
