@@ -5,7 +5,10 @@
 // schedule (coarse_correspondence_distance 0.15 m halving down to max_correspondence_distance,
 // docs/registration.md "Correspondence-distance schedule"); the only per-scene setting is the
 // final distance, set to the clouds' sample spacing as docs/registration.md recommends for
-// low-noise data (point-to-point's bias at partial overlap grows with it).
+// low-noise data (point-to-point's bias at partial overlap grows with it). IKCP (K = 1, 5, 10)
+// runs with every default: its max_correspondence_distance is the floor of an annealed gate
+// (docs/ikcp.md), not a final precision gate, and at the sample spacing it cannot see the
+// misplacement (the tabletop's 10° / 0.2 m start #1 then stalls at 7–44°).
 //
 // Fixtures: 160×120 ideal-sensor views 0 → 1 (exact depth back-projected with the dataset's
 // intrinsics, sRGB colour), voxel-downsampled at the sample spacing: room 2 cm (the pixel
@@ -120,6 +123,7 @@ class RegRoomConvergence : public ::testing::TestWithParam<std::tuple<std::strin
 MethodParams params_for(const std::string& method, const SceneSpec& s) {
   char gate[32];
   std::snprintf(gate, sizeof gate, "%.17g", s.voxel);
+  if (method.rfind("ikcp", 0) == 0) return {};
   if (method != "multiscale_icp") return {{"max_correspondence_distance", gate}};
   // multiscale_icp is its own coarse-to-fine schedule: the coarsest gate (3 × voxel_0) must
   // reach the misplacement, the finest (3 × voxel_2) is at the sample spacing's scale.
@@ -170,7 +174,8 @@ TEST_P(RegRoomConvergence, ForwardInverseShifted) {
 
 INSTANTIATE_TEST_SUITE_P(Reg, RegRoomConvergence,
                          ::testing::Combine(::testing::Values("icp_p2p", "icp_p2l", "gicp", "color_icp", "color6d_icp",
-                                                              "color6d_gicp", "multiscale_icp"),
+                                                              "color6d_gicp", "multiscale_icp", "ikcp_k1", "ikcp_k5",
+                                                              "ikcp_k10"),
                                             ::testing::Values("room", "tabletop")),
                          [](const auto& name_info) { return std::get<0>(name_info.param) + "_" + std::get<1>(name_info.param); });
 
