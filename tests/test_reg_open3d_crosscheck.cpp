@@ -54,16 +54,18 @@ Cloud through_ply(const Cloud& c, const fs::path& path) {
   return out;
 }
 
-/// synthgen's 12-view ideal-sensor room at w×h into `out`; the exit status.
-int ideal_room(const fs::path& out, int w, int h) {
+/// synthgen's 12-view ideal-sensor `scene` at w×h (extra synthgen flags `rig`) into `out`; the exit status.
+int ideal_scene(const fs::path& out, const std::string& scene, int w, int h, const std::string& rig = "") {
   const char* env = std::getenv("SYNTHREG_SYNTHGEN");
   const std::string synthgen = env ? env : SYNTHREG_SYNTHGEN;
-  return run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / "room.gltf").string() + " --views 12 --width " +
-             std::to_string(w) + " --height " + std::to_string(h) + " --sensor ideal -q -o " + out.string());
+  return run(synthgen + " " + (fs::path(SYNTHREG_BUILD_SCENE_DIR) / (scene + ".gltf")).string() + " --views 12 --width " +
+             std::to_string(w) + " --height " + std::to_string(h) + " --sensor ideal " + rig + " -q -o " + out.string());
 }
 
-Cloud room_view(const Dataset& d, std::size_t view) {
-  Cloud s = voxel_downsample(exact_view_cloud(d, view), 0.02);
+int ideal_room(const fs::path& out, int w, int h) { return ideal_scene(out, "room", w, h); }
+
+Cloud room_view(const Dataset& d, std::size_t view, double voxel = 0.02) {
+  Cloud s = voxel_downsample(exact_view_cloud(d, view), voxel);
   estimate_normals(s, 20, Vec3d::Zero());
   return s;
 }
@@ -76,11 +78,9 @@ class RegOpen3d : public ::testing::Test {
   }
   static void TearDownTestSuite() { dir_.reset(); }
 
-  /// Our result and Open3D's for `method` from `T_guess`.
-  void compare(const std::string& tag, const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess,
-               const std::string& method, double max_dist, Mat4d* ours_out = nullptr, Mat4d* open3d_out = nullptr) {
-    const fs::path sp = dir_->path() / (tag + "_source.ply"), tp = dir_->path() / (tag + "_target.ply");
-    const Cloud source = through_ply(source_in, sp), target = through_ply(target_in, tp);
+  /// Open3D's (Python) pose and fitness for `method` from `T_guess` on the PLY clouds `sp`, `tp`.
+  static void open3d_python(const std::string& tag, const fs::path& sp, const fs::path& tp, const Mat4d& T_guess,
+                            const std::string& method, double max_dist, Mat4d& T_o3d, double& fitness) {
     const fs::path init = dir_->path() / (tag + "_init.txt"), out = dir_->path() / (tag + "_" + method + ".json");
     {
       std::ofstream f(init);
@@ -93,8 +93,19 @@ class RegOpen3d : public ::testing::Test {
     ASSERT_EQ(run(cmd), 0) << cmd;
     std::ifstream in(out);
     const nlohmann::json j = nlohmann::json::parse(in);
-    Mat4d T_o3d;
     for (int i = 0; i < 16; ++i) T_o3d(i / 4, i % 4) = j["T"][static_cast<std::size_t>(i)].get<double>();
+    fitness = j["fitness"].get<double>();
+  }
+
+  /// Our result and Open3D's for `method` from `T_guess`.
+  void compare(const std::string& tag, const Cloud& source_in, const Cloud& target_in, const Mat4d& T_guess,
+               const std::string& method, double max_dist, Mat4d* ours_out = nullptr, Mat4d* open3d_out = nullptr) {
+    const fs::path sp = dir_->path() / (tag + "_source.ply"), tp = dir_->path() / (tag + "_target.ply");
+    const Cloud source = through_ply(source_in, sp), target = through_ply(target_in, tp);
+    Mat4d T_o3d = Mat4d::Identity();
+    double fitness_o3d = 0.0;
+    open3d_python(tag, sp, tp, T_guess, method, max_dist, T_o3d, fitness_o3d);
+    if (::testing::Test::HasFatalFailure()) return;
 
     char dist[32];
     std::snprintf(dist, sizeof dist, "%.17g", max_dist);
@@ -111,8 +122,8 @@ class RegOpen3d : public ::testing::Test {
     EXPECT_LT(dr, 0.01) << tag << " " << method;
     EXPECT_LT(dt, 1e-4) << tag << " " << method;
     std::printf("[ measured ] %s %s: ours vs Open3D %.2e deg, %.2e mm; fitness %.4f vs %.4f\n", tag.c_str(),
-                method.c_str(), dr, 1e3 * dt, ours.fitness, j["fitness"].get<double>());
-    if (peer_built()) check_peer(tag, source, target, T_guess, method, dist, T_o3d, j["fitness"].get<double>());
+                method.c_str(), dr, 1e3 * dt, ours.fitness, fitness_o3d);
+    if (peer_built()) check_peer(tag, source, target, T_guess, method, dist, T_o3d, fitness_o3d);
   }
 
   static bool peer_built() {
@@ -141,10 +152,13 @@ class RegOpen3d : public ::testing::Test {
     EXPECT_LT(pr, gicp ? 1e-3 : 1e-6) << tag << " open3d_" << method;
     EXPECT_LT(pt, gicp ? 1e-4 : 1e-8) << tag << " open3d_" << method;
     EXPECT_NEAR(peer.fitness, fitness_o3d, gicp ? 1e-3 : 1e-9) << tag << " open3d_" << method;
-    // Open3D logs every iteration with 4 decimals; the last row is the final pose's RMSE.
+    // Open3D logs every iteration with 4 decimals; once it has converged, the last row is the
+    // final pose's (a run stopped at the 200-iteration cap logged the pose before its last step).
     ASSERT_GT(peer.iterations, 0) << tag << " open3d_" << method;
     ASSERT_EQ(peer.log.size(), static_cast<std::size_t>(peer.iterations));
-    EXPECT_NEAR(peer.log.back().fitness, peer.fitness, 1e-4 + 1e-12);
+    if (peer.iterations < 200) {
+      EXPECT_NEAR(peer.log.back().fitness, peer.fitness, 1e-4 + 1e-12);
+    }
     std::printf("[ measured ] %s open3d_%s (C++) vs Open3D (Python): %.2e deg, %.2e mm, %d iterations\n", tag.c_str(),
                 method.c_str(), pr, 1e3 * pt, peer.iterations);
   }
@@ -201,6 +215,36 @@ TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
   std::printf("[ measured ] from the truth: color_icp ours %.4f deg / %.3f mm, Open3D %.4f deg / %.3f mm; "
               "icp_p2l %.4f deg / %.3f mm\n",
               rre_ours, 1e3 * rte_ours, rre_o3d, 1e3 * rte_o3d, rre_p2l, 1e3 * rte_p2l);
+}
+
+// The same on the tabletop fixture of RegRoomConvergence (ring radius 0.9 m, 0.6 m high, 5 mm
+// voxels), forward and inverse: started at the truth, our colored ICP and Open3D's end at the
+// same pose (the cross-check's 0.01° / 0.1 mm), more than issue 5's 0.05° or 1 mm from the
+// truth — measured 0.061° / 0.85 mm and 0.117° / 1.43 mm — while point-to-plane stays within
+// 0.02° / 0.25 mm.
+TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheTabletopAsOpen3dDoes) {
+  if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
+  const fs::path ds = dir_->path() / "tabletop_small";
+  ASSERT_EQ(ideal_scene(ds, "tabletop", 160, 120, "--rig-radius 0.9 --rig-height 0.6"), 0);
+  const Dataset d = open_dataset(ds);
+  for (const auto& [from, to] : {std::pair<std::size_t, std::size_t>{0, 1}, {1, 0}}) {
+    const std::string tag = "tabletop_" + std::to_string(from);
+    const Cloud source = room_view(d, from, 0.005), target = room_view(d, to, 0.005);
+    const Mat4d T_gt = d.views[to].T_world_camera.inverse() * d.views[from].T_world_camera;
+    Mat4d ours = Mat4d::Identity(), open3d = Mat4d::Identity(), p2l = Mat4d::Identity();
+    compare(tag, source, target, T_gt, "color_icp", 0.005, &ours, &open3d);
+    compare(tag, source, target, T_gt, "icp_p2l", 0.005, &p2l);
+    const auto [rre_ours, rte_ours] = pose_error(ours, T_gt);
+    const auto [rre_o3d, rte_o3d] = pose_error(open3d, T_gt);
+    const auto [rre_p2l, rte_p2l] = pose_error(p2l, T_gt);
+    EXPECT_TRUE(rre_ours > 0.05 || rte_ours > 1e-3) << tag << ": " << rre_ours << " deg, " << 1e3 * rte_ours << " mm";
+    EXPECT_TRUE(rre_o3d > 0.05 || rte_o3d > 1e-3) << tag << ": " << rre_o3d << " deg, " << 1e3 * rte_o3d << " mm";
+    EXPECT_LT(rre_p2l, 0.05) << tag;
+    EXPECT_LT(rte_p2l, 1e-3) << tag;
+    std::printf("[ measured ] tabletop %zu -> %zu from the truth: color_icp ours %.4f deg / %.3f mm, Open3D %.4f deg / "
+                "%.3f mm; icp_p2l %.4f deg / %.3f mm\n",
+                from, to, rre_ours, 1e3 * rte_ours, rre_o3d, 1e3 * rte_o3d, rre_p2l, 1e3 * rte_p2l);
+  }
 }
 
 // The peer methods' bad input: a per-problem "failed" with the reason, never a crash; bad

@@ -19,7 +19,8 @@
 // as Open3D and Park et al.) has its own optimum away from the truth at this sampling (room
 // forward 0.044° / 0.58 mm passes, room inverse 0.10° / 2.9 mm and tabletop 0.06–0.12° / 0.8–1.5 mm
 // do not), so no distance schedule can fix it; Open3D's colored ICP started at the truth leaves it
-// the same way (RegOpen3d.ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes); see docs/registration.md.
+// for the same poses (RegOpen3d.ColoredIcpLeavesTheTruthOnThe{Room,Tabletop}AsOpen3dDoes); see
+// docs/registration.md.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
