@@ -40,7 +40,20 @@ struct DatasetContext {
   std::vector<std::unique_ptr<SourcePoints>> points;  ///< per view, built on first use
   bool points_ready = false;
   std::optional<std::vector<Vec3d>> surface;  ///< the exact surface in the world frame, built on first use
+  std::optional<std::vector<std::vector<float>>> exact_depths;  ///< every view's exact depth (--depth-overlap), on first use
 };
+
+// The pixels of `view` another view of the dataset also sees (--depth-overlap).
+std::vector<std::uint8_t> depth_overlap(DatasetContext& ctx, std::size_t view) {
+  if (!ctx.exact_depths) {
+    std::vector<std::vector<float>> depths(ctx.dataset.views.size());
+    for (std::size_t v = 0; v < depths.size(); ++v) depths[v] = read_exact_depth(ctx.dataset, v);
+    ctx.exact_depths = std::move(depths);
+  }
+  std::vector<Mat4d> poses;
+  for (const auto& v : ctx.dataset.views) poses.push_back(v.T_world_camera);
+  return seen_by_other_views(ctx.dataset.intrinsics, *ctx.exact_depths, poses, view);
+}
 
 PairErrors errors_of(const CloudErrors& c, const Mat4d& T_gt, const Mat4d& T) {
   PairErrors e;
@@ -477,7 +490,12 @@ Evaluation evaluate(const EvalOptions& options) {
           if (view >= ctx->dataset.views.size()) throw Error(f.string() + ": view " + stem + " does not exist");
           const double scale = info.depth_scale > 0 ? info.depth_scale : ctx->dataset.depth_scale;
           const std::vector<float> refined = read_depth_image(f, ctx->dataset.intrinsics.width, ctx->dataset.intrinsics.height, scale);
-          const std::vector<float> gt = read_exact_depth(ctx->dataset, view);
+          std::vector<float> gt = read_exact_depth(ctx->dataset, view);
+          if (options.depth_overlap) {  // score only what another view sees: the rest has nothing to refine against
+            const std::vector<std::uint8_t> seen = depth_overlap(*ctx, view);
+            for (std::size_t i = 0; i < gt.size(); ++i)
+              if (!seen[i]) gt[i] = 0.f;
+          }
           const std::vector<float> input = read_measured_depth(ctx->dataset, view);
           DepthRow d;
           d.method = name, d.dataset = ctx->record.name, d.view = view;

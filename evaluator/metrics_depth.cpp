@@ -72,4 +72,23 @@ double fraction_improved(const std::vector<float>& refined, const std::vector<fl
   return both ? static_cast<double>(better) / static_cast<double>(both) : std::numeric_limits<double>::quiet_NaN();
 }
 
+std::vector<std::uint8_t> seen_by_other_views(const PinholeIntrinsics& k, const std::vector<std::vector<float>>& exact,
+                                              const std::vector<Mat4d>& T_world_camera, std::size_t view) {
+  std::vector<std::uint8_t> seen(k.pixel_count(), 0);
+  const std::vector<float>& own = exact.at(view);
+  for (std::size_t w = 0; w < exact.size(); ++w) {
+    if (w == view) continue;
+    const Mat4d T = rigid_inverse(T_world_camera.at(w)) * T_world_camera.at(view);
+    const Mat3d R = T.topLeftCorner<3, 3>();
+    const Vec3d t = T.topRightCorner<3, 1>();
+    for (int v = 0; v < k.height; ++v)
+      for (int u = 0; u < k.width; ++u) {
+        const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u);
+        if (seen[i] || !(own[i] > 0.f)) continue;
+        seen[i] = depth_sees(k, exact[w], R * (k.ray_z1(u, v) * static_cast<double>(own[i])) + t);
+      }
+  }
+  return seen;
+}
+
 }  // namespace synthreg::eval

@@ -105,6 +105,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--depth-min", opt.depth_range.min_m, "Depth metrics: exact depth range used, metres")->capture_default_str();
   app.add_option("--depth-max", opt.depth_range.max_m, "... upper end")->capture_default_str();
+  app.add_flag("--depth-overlap", opt.depth_overlap,
+               "Depth metrics only on the pixels another view sees (exact depth agrees within max(1 cm, 1 %), as pairs.csv's overlap)");
   app.add_option("--overlap-bin", sopt.overlap_bin, "Width of the overlap groups")->capture_default_str();
   app.add_option("--rotation-bin", sopt.rotation_bin, "Width of the initial-rotation groups, degrees")->capture_default_str();
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();

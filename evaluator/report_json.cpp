@@ -29,7 +29,8 @@ std::string summary_json(const Evaluation& ev, const std::vector<GroupSummary>& 
                   {"recall_rmse_m", o.recall_rmse_m}, {"ortho_tolerance", o.ortho_tolerance}, {"repair_limit", o.repair_limit},
                   {"max_points", o.max_points}, {"failed_as", o.failed_as_initial ? "initial" : "nan"},
                   {"alignment", o.alignment == Alignment::anchor ? "anchor" : "umeyama_se3"},
-                  {"depth_min_m", o.depth_range.min_m}, {"depth_max_m", o.depth_range.max_m}};
+                  {"depth_min_m", o.depth_range.min_m}, {"depth_max_m", o.depth_range.max_m},
+                  {"depth_pixels", o.depth_overlap ? "seen_by_another_view" : "all"}};
   j["datasets"] = nlohmann::json::array();
   for (const DatasetRecord& d : ev.datasets)
     j["datasets"].push_back({{"name", d.name}, {"root", d.root.string()}, {"scene", d.scene}, {"sensor", d.sensor}, {"sha256", d.sha256},

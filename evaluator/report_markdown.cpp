@@ -122,7 +122,9 @@ std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummar
     out += "\n";
   }
   if (!ev.depth.empty()) {
-    out += "## Depth refinement (mean over frames; refined / input)\n\n| method | dataset | frames | AbsRel | SqRel (÷gt) | SqRel KITTI (÷gt²) | RMSE (m) | RMSE-log | SILog | iRMSE (1/m) | MAE (m) | δ<1.25 | coverage | px improved |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+    out += std::string("## Depth refinement (mean over frames; refined / input") +
+           (ev.options.depth_overlap ? "; pixels another view sees" : "") + ")\n\n" +
+           "| method | dataset | frames | AbsRel | SqRel (÷gt) | SqRel KITTI (÷gt²) | RMSE (m) | RMSE-log | SILog | iRMSE (1/m) | MAE (m) | δ<1.25 | coverage | px improved |\n|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
     std::map<std::pair<std::string, std::string>, std::vector<const DepthRow*>> by;
     for (const DepthRow& d : ev.depth) by[{d.method, d.dataset}].push_back(&d);
     for (const auto& [key, rows] : by) {

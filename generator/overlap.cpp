@@ -20,15 +20,7 @@ double view_overlap(const PinholeIntrinsics& k, const std::vector<float>& source
       const float z = source_depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
       if (!(z > 0.f)) continue;
       ++valid;
-      const Vec3d p = R * (k.ray_z1(u, v) * static_cast<double>(z)) + t;
-      if (p.z() <= 0.0) continue;
-      const Vec2d uv = k.project(p);
-      const double ut = std::floor(uv.x() + 0.5), vt = std::floor(uv.y() + 0.5);
-      if (ut < 0 || vt < 0 || ut >= k.width || vt >= k.height) continue;
-      const float zt = target_depth[static_cast<std::size_t>(vt) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(ut)];
-      if (!(zt > 0.f)) continue;
-      const double tolerance = std::max(0.01, 0.01 * p.z());
-      if (std::abs(p.z() - zt) <= tolerance) ++seen;
+      if (depth_sees(k, target_depth, R * (k.ray_z1(u, v) * static_cast<double>(z)) + t)) ++seen;
     }
   }
   return valid == 0 ? 0.0 : static_cast<double>(seen) / static_cast<double>(valid);

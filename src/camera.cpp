@@ -1,5 +1,6 @@
 #include "synthreg/camera.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "synthreg/error.hpp"
@@ -13,6 +14,16 @@ void PinholeIntrinsics::validate(const std::string& where) const {
   for (const auto& [name, value] : {std::pair{"fx", fx}, {"fy", fy}, {"cx", cx}, {"cy", cy}})
     if (!std::isfinite(value)) throw Error(where + ": " + name + " is not finite");
   if (fx <= 0 || fy <= 0) throw Error(where + ": focal lengths must be positive");
+}
+
+bool depth_sees(const PinholeIntrinsics& k, const std::vector<float>& depth, const Vec3d& p) {
+  if (!(p.z() > 0.0)) return false;
+  const Vec2d uv = k.project(p);
+  const double u = std::floor(uv.x() + 0.5), v = std::floor(uv.y() + 0.5);
+  if (!(u >= 0 && v >= 0 && u < k.width && v < k.height)) return false;  // also rejects NaN
+  const float z = depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
+  if (!(z > 0.f)) return false;
+  return std::abs(p.z() - static_cast<double>(z)) <= std::max(0.01, 0.01 * p.z());
 }
 
 const std::vector<CameraPreset>& camera_presets() {

@@ -372,3 +372,36 @@ TEST(EvalDepth, TinyImageHandComputed) {
   EXPECT_EQ(none.pixels, 0u);
   EXPECT_TRUE(std::isnan(none.rmse));
 }
+
+// --depth-overlap's mask on an analytic pair: two cameras 0.45 m apart along x, both looking at
+// the plane z = 2 (f = 30 px, so the shift is 0.45 · 30 / 2 = 6.75 px, no rounding ties). View 0's
+// pixel u lands at u − 6.75 in view 1, rounded to the nearest pixel: seen iff u ≥ 7; view 1's
+// pixel u lands at u + 6.75: seen iff u ≤ 32 (width 40). A nearer surface (z = 1) in view 1's columns 10–14 hides
+// view 0's columns 17–21 and is itself seen by nobody. A view that sees nothing (all holes) adds
+// nothing and has an empty mask.
+TEST(EvalDepth, SeenByOtherViewsIsTheAnalyticOverlapWithOcclusion) {
+  PinholeIntrinsics k;
+  k.width = 40, k.height = 30, k.fx = k.fy = 30.0, k.cx = 19.5, k.cy = 14.5;
+  std::vector<std::vector<float>> depth(3, std::vector<float>(k.pixel_count(), 2.0f));
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 10; u < 15; ++u) depth[1][static_cast<std::size_t>(v * k.width + u)] = 1.0f;
+  std::fill(depth[2].begin(), depth[2].end(), 0.0f);
+  std::vector<Mat4d> poses(3, Mat4d::Identity());
+  poses[1](0, 3) = 0.45;
+  poses[2](0, 3) = -3.0;
+  const std::vector<std::uint8_t> m0 = seen_by_other_views(k, depth, poses, 0), m1 = seen_by_other_views(k, depth, poses, 1),
+                                  m2 = seen_by_other_views(k, depth, poses, 2);
+  std::size_t mismatches = 0, seen0 = 0;
+  for (int v = 0; v < k.height; ++v)
+    for (int u = 0; u < k.width; ++u) {
+      const std::size_t i = static_cast<std::size_t>(v * k.width + u);
+      const bool want0 = u >= 7 && !(u >= 17 && u <= 21);
+      const bool want1 = u <= 32 && !(u >= 10 && u <= 14);
+      mismatches += (m0[i] != 0) != want0;
+      mismatches += (m1[i] != 0) != want1;
+      mismatches += m2[i] != 0;
+      seen0 += m0[i];
+    }
+  EXPECT_EQ(mismatches, 0u);
+  EXPECT_EQ(seen0, static_cast<std::size_t>((40 - 7 - 5) * 30));
+}

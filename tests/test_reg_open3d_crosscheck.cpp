@@ -1,8 +1,11 @@
 // Our icp_p2p, icp_p2l, gicp and color_icp against Open3D's (python3-open3d 0.16, run through
 // tests/reg_open3d_crosscheck.py) on the same PLY clouds with the same parameters: converged
-// poses must agree within 0.01° and 0.1 mm. Two problems: the analytic corner scene and a
-// synthgen view pair of the room (different samplings, so the optimum is not the truth and the
-// agreement is not implied by both being right). Skipped when /usr/bin/python3 lacks open3d.
+// poses must agree within 0.01° and 0.1 mm. Problems: the analytic corner scene, a synthgen view
+// pair of the room (different samplings, so the optimum is not the truth and the agreement is not
+// implied by both being right), and colored ICP started at the truth on the ideal room and
+// tabletop pairs (both implementations leave it for the same pose). With the Open3D peer built,
+// regrun's open3d_* methods are checked against the Python run as well. Skipped when
+// /usr/bin/python3 lacks open3d.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -64,7 +67,7 @@ int ideal_scene(const fs::path& out, const std::string& scene, int w, int h, con
 
 int ideal_room(const fs::path& out, int w, int h) { return ideal_scene(out, "room", w, h); }
 
-Cloud room_view(const Dataset& d, std::size_t view, double voxel = 0.02) {
+Cloud view_cloud(const Dataset& d, std::size_t view, double voxel = 0.02) {
   Cloud s = voxel_downsample(exact_view_cloud(d, view), voxel);
   estimate_normals(s, 20, Vec3d::Zero());
   return s;
@@ -89,7 +92,7 @@ class RegOpen3d : public ::testing::Test {
     }
     const std::string cmd = std::string(SYNTHREG_PYTHON) + " " + SYNTHREG_SOURCE_DIR + "/tests/reg_open3d_crosscheck.py " +
                             sp.string() + " " + tp.string() + " " + init.string() + " " + method + " " +
-                            std::to_string(max_dist) + " 200 " + out.string();
+                            std::to_string(max_dist) + " 200 " + out.string() + " --threads 1";
     ASSERT_EQ(run(cmd), 0) << cmd;
     std::ifstream in(out);
     const nlohmann::json j = nlohmann::json::parse(in);
@@ -104,8 +107,7 @@ class RegOpen3d : public ::testing::Test {
     const Cloud source = through_ply(source_in, sp), target = through_ply(target_in, tp);
     Mat4d T_o3d = Mat4d::Identity();
     double fitness_o3d = 0.0;
-    open3d_python(tag, sp, tp, T_guess, method, max_dist, T_o3d, fitness_o3d);
-    if (::testing::Test::HasFatalFailure()) return;
+    ASSERT_NO_FATAL_FAILURE(open3d_python(tag, sp, tp, T_guess, method, max_dist, T_o3d, fitness_o3d));
 
     char dist[32];
     std::snprintf(dist, sizeof dist, "%.17g", max_dist);
@@ -152,11 +154,12 @@ class RegOpen3d : public ::testing::Test {
     EXPECT_LT(pr, gicp ? 1e-3 : 1e-6) << tag << " open3d_" << method;
     EXPECT_LT(pt, gicp ? 1e-4 : 1e-8) << tag << " open3d_" << method;
     EXPECT_NEAR(peer.fitness, fitness_o3d, gicp ? 1e-3 : 1e-9) << tag << " open3d_" << method;
-    // Open3D logs every iteration with 4 decimals; once it has converged, the last row is the
-    // final pose's (a run stopped at the 200-iteration cap logged the pose before its last step).
+    // Open3D logs every iteration with 4 decimals, each row the fitness before that iteration's
+    // step: a run that stopped on the 1e-12 relative criteria changed it by less than that in its
+    // last step, so its last row is the final pose's; a run stopped at the cap need not be.
     ASSERT_GT(peer.iterations, 0) << tag << " open3d_" << method;
     ASSERT_EQ(peer.log.size(), static_cast<std::size_t>(peer.iterations));
-    if (peer.iterations < 200) {
+    if (peer.converged) {
       EXPECT_NEAR(peer.log.back().fitness, peer.fitness, 1e-4 + 1e-12);
     }
     std::printf("[ measured ] %s open3d_%s (C++) vs Open3D (Python): %.2e deg, %.2e mm, %d iterations\n", tag.c_str(),
@@ -182,7 +185,7 @@ TEST_F(RegOpen3d, RoomViewPair) {
   const fs::path ds = dir_->path() / "room";
   ASSERT_EQ(ideal_room(ds, 320, 240), 0);
   const Dataset d = open_dataset(ds);
-  const Cloud source = room_view(d, 0), target = room_view(d, 1);
+  const Cloud source = view_cloud(d, 0), target = view_cloud(d, 1);
   const Mat4d T_gt = d.views[1].T_world_camera.inverse() * d.views[0].T_world_camera;
   const Mat4d C = translation(centroid(target.points));
   const Mat4d T_guess = C * pose(2.0, Vec3d(1, 2, 3), Vec3d(0.02, 0.0, -0.01)) * C.inverse() * T_gt;
@@ -199,16 +202,16 @@ TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
   const fs::path ds = dir_->path() / "room_small";
   ASSERT_EQ(ideal_room(ds, 160, 120), 0);
   const Dataset d = open_dataset(ds);
-  const Cloud source = room_view(d, 1), target = room_view(d, 0);
+  const Cloud source = view_cloud(d, 1), target = view_cloud(d, 0);
   const Mat4d T_gt = d.views[0].T_world_camera.inverse() * d.views[1].T_world_camera;
-  Mat4d ours, open3d;
-  compare("room_truth", source, target, T_gt, "color_icp", 0.02, &ours, &open3d);
+  Mat4d ours = Mat4d::Identity(), open3d = Mat4d::Identity();
+  ASSERT_NO_FATAL_FAILURE(compare("room_truth", source, target, T_gt, "color_icp", 0.02, &ours, &open3d));
   const auto [rre_ours, rte_ours] = pose_error(ours, T_gt);
   const auto [rre_o3d, rte_o3d] = pose_error(open3d, T_gt);
   EXPECT_GT(rre_ours, 0.05);
   EXPECT_GT(rre_o3d, 0.05);
-  Mat4d p2l;
-  compare("room_truth", source, target, T_gt, "icp_p2l", 0.02, &p2l);
+  Mat4d p2l = Mat4d::Identity();
+  ASSERT_NO_FATAL_FAILURE(compare("room_truth", source, target, T_gt, "icp_p2l", 0.02, &p2l));
   const auto [rre_p2l, rte_p2l] = pose_error(p2l, T_gt);
   EXPECT_LT(rre_p2l, 0.05);
   EXPECT_LT(rte_p2l, 1e-3);
@@ -221,7 +224,7 @@ TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheRoomAsOpen3dDoes) {
 // voxels), forward and inverse: started at the truth, our colored ICP and Open3D's end at the
 // same pose (the cross-check's 0.01° / 0.1 mm), more than issue 5's 0.05° or 1 mm from the
 // truth — measured 0.061° / 0.85 mm and 0.117° / 1.43 mm — while point-to-plane stays within
-// 0.02° / 0.25 mm.
+// issue 5's 0.05° / 1 mm (measured ≤ 0.017° / 0.25 mm).
 TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheTabletopAsOpen3dDoes) {
   if (!have_open3d_) GTEST_SKIP() << "no open3d in " << SYNTHREG_PYTHON;
   const fs::path ds = dir_->path() / "tabletop_small";
@@ -229,11 +232,11 @@ TEST_F(RegOpen3d, ColoredIcpLeavesTheTruthOnTheTabletopAsOpen3dDoes) {
   const Dataset d = open_dataset(ds);
   for (const auto& [from, to] : {std::pair<std::size_t, std::size_t>{0, 1}, {1, 0}}) {
     const std::string tag = "tabletop_" + std::to_string(from);
-    const Cloud source = room_view(d, from, 0.005), target = room_view(d, to, 0.005);
+    const Cloud source = view_cloud(d, from, 0.005), target = view_cloud(d, to, 0.005);
     const Mat4d T_gt = d.views[to].T_world_camera.inverse() * d.views[from].T_world_camera;
     Mat4d ours = Mat4d::Identity(), open3d = Mat4d::Identity(), p2l = Mat4d::Identity();
-    compare(tag, source, target, T_gt, "color_icp", 0.005, &ours, &open3d);
-    compare(tag, source, target, T_gt, "icp_p2l", 0.005, &p2l);
+    ASSERT_NO_FATAL_FAILURE(compare(tag, source, target, T_gt, "color_icp", 0.005, &ours, &open3d));
+    ASSERT_NO_FATAL_FAILURE(compare(tag, source, target, T_gt, "icp_p2l", 0.005, &p2l));
     const auto [rre_ours, rte_ours] = pose_error(ours, T_gt);
     const auto [rre_o3d, rte_o3d] = pose_error(open3d, T_gt);
     const auto [rre_p2l, rte_p2l] = pose_error(p2l, T_gt);

@@ -1,7 +1,7 @@
 // Issue 5 acceptance: on ideal-sensor synthgen view pairs of the bundled room and tabletop, every
 // local method converges from 10° / 0.2 m misplacements (about the target's centroid) to
 // RRE < 0.05° and RTE < 1 mm, forward, inverse (source and target swapped) and shifted (both
-// clouds 120 m from the origin). The methods run with their default correspondence-distance
+// clouds 120 m from the origin). The ICP-family methods run with their default correspondence-distance
 // schedule (coarse_correspondence_distance 0.15 m halving down to max_correspondence_distance,
 // docs/registration.md "Correspondence-distance schedule"); the only per-scene setting is the
 // final distance, set to the clouds' sample spacing as docs/registration.md recommends for
@@ -11,7 +11,7 @@
 // misplacement (the tabletop's 10° / 0.2 m start #1 then stalls at 7–44°). It gets the same
 // clouds as the other methods (sRGB colours, covariances of the local surface as GICP's), not
 // regrun's cloud_from_view clouds with the `ideal` model's sensor covariances: with those its
-// optimum on these pairs lies 0.011–0.056° / ≤ 0.92 mm from the truth (docs/ikcp.md "Known gaps").
+// optimum on these pairs lies 0.012–0.056° / ≤ 0.92 mm from the truth (docs/ikcp.md "Known gaps").
 //
 // Fixtures: 160×120 ideal-sensor views 0 → 1 (exact depth back-projected with the dataset's
 // intrinsics, sRGB colour), voxel-downsampled at the sample spacing: room 2 cm (the pixel

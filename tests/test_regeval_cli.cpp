@@ -15,6 +15,7 @@
 #include <set>
 #include <sstream>
 
+#include "synthreg/eval/depth_metrics.hpp"
 #include "synthreg/dataset.hpp"
 #include "synthreg/image_io.hpp"
 #include "synthreg/ply.hpp"
@@ -340,6 +341,34 @@ TEST_F(RegevalCli, ReadsThreeDMatchLogFontanaResultsTrajectoriesAndDepth) {
       EXPECT_EQ(num(d, "delta1"), 1.0);
     } else {
       EXPECT_TRUE(std::isfinite(num(d, "rmse")));
+    }
+  }
+  EXPECT_EQ(summary(results)["options"]["depth_pixels"], "all");
+
+  // --depth-overlap: the same frames scored only where another view sees them; gt_pixels is the
+  // count of seen_by_other_views (the mask itself is checked analytically in test_eval_metrics).
+  const RunResult o = regeval(results.string() + " --depth-overlap", work.path());
+  ASSERT_EQ(o.code, 0) << o.out;
+  EXPECT_EQ(summary(results)["options"]["depth_pixels"], "seen_by_another_view");
+  EXPECT_NE(o.out.find("pixels another view sees"), std::string::npos) << o.out;
+  const std::vector<CsvRow> seen = read_csv(results / "report" / "depth.csv");
+  ASSERT_EQ(seen.size(), depth.size());
+  std::vector<std::vector<float>> exact;
+  std::vector<Mat4d> poses;
+  for (std::size_t v = 0; v < dataset_->views.size(); ++v) {
+    exact.push_back(read_exact_depth(*dataset_, v));
+    poses.push_back(dataset_->views[v].T_world_camera);
+  }
+  for (std::size_t row = 0; row < seen.size(); ++row) {
+    const std::size_t view = static_cast<std::size_t>(num(seen[row], "view"));
+    const std::vector<std::uint8_t> mask = eval::seen_by_other_views(dataset_->intrinsics, exact, poses, view);
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < mask.size(); ++i) count += mask[i] && exact[view][i] >= 0.1f;  // --depth-min
+    EXPECT_EQ(static_cast<std::size_t>(num(seen[row], "gt_pixels")), count) << "view " << view;
+    EXPECT_GT(count, 0u);
+    EXPECT_LT(num(seen[row], "gt_pixels"), num(depth[row], "gt_pixels")) << "view " << view;
+    if (seen[row].at("which") == "refined") {
+      EXPECT_EQ(num(seen[row], "rmse"), 0.0);
     }
   }
 }

@@ -27,6 +27,13 @@ struct PinholeIntrinsics {
   void validate(const std::string& where) const;
 };
 
+/// Whether a view with z-depth image `depth` (raster order, 0 = no surface) sees the point `p`
+/// given in its camera frame: p lies in front of the camera, projects (rounded to the nearest
+/// pixel) inside the image onto a valid pixel, and that pixel's depth agrees with p's within
+/// max(1 cm, 1 % of p's depth) — a point hidden behind a nearer surface is not seen.
+/// `depth` must hold k.pixel_count() values.
+[[nodiscard]] bool depth_sees(const PinholeIntrinsics& k, const std::vector<float>& depth, const Vec3d& p);
+
 /// A named intrinsics preset for a common RGB-D camera.
 struct CameraPreset {
   std::string name;

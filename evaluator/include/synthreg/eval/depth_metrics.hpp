@@ -1,7 +1,10 @@
 #pragma once
 // Per-frame depth errors (docs/evaluation.md "Depth refinement"), monodepth2 / KITTI
 // conventions. Depth in metres, 0 or non-finite = no measurement.
+#include <cstdint>
 #include <vector>
+
+#include "synthreg/camera.hpp"
 
 namespace synthreg::eval {
 
@@ -26,6 +29,13 @@ struct DepthErrors {
 
 /// Errors of `pred` against `gt` (same size). All NaN except the counts when |M| = 0.
 [[nodiscard]] DepthErrors depth_errors(const std::vector<float>& pred, const std::vector<float>& gt, const DepthRange& range);
+
+/// The pixels of view `view` that another view also sees: exact depth > 0 and, back-projected
+/// and moved into some other view w, `depth_sees(k, exact[w], ·)` (synthreg/camera.hpp — the
+/// test of the generator's view-pair overlap). `exact` and `T_world_camera` hold every view's
+/// exact z-depth and pose. 1 = seen, raster order.
+[[nodiscard]] std::vector<std::uint8_t> seen_by_other_views(const PinholeIntrinsics& k, const std::vector<std::vector<float>>& exact,
+                                                            const std::vector<Mat4d>& T_world_camera, std::size_t view);
 
 /// Fraction of the pixels valid in both that `refined` brings closer to `gt` than `input` (strictly).
 [[nodiscard]] double fraction_improved(const std::vector<float>& refined, const std::vector<float>& input,

@@ -28,6 +28,7 @@ struct EvalOptions {
   std::size_t max_points = 0;              ///< 0: every exact source point; else a raster (scans: firing) order stride subsample to at most this
   Alignment alignment = Alignment::umeyama_se3;
   DepthRange depth_range;
+  bool depth_overlap = false;              ///< depth metrics only on pixels another view of the dataset sees (exact geometry)
   ReconOptions recon;                      ///< fused.ply scoring: τ and the voxel size
   bool threedmatch_compat = false;         ///< also the 3DMatch .info approximation of the RMSE and its recall (p <= recall², non-strict)
   bool failed_as_initial = false;          ///< errors of failed rows: the initial guess's (Fontana) instead of NaN
