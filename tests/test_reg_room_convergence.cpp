@@ -8,7 +8,7 @@
 // low-noise data (point-to-point's bias at partial overlap grows with it). IKCP (K = 1, 5, 10)
 // runs with every default: its max_correspondence_distance is the floor of an annealed gate
 // (docs/ikcp.md), not a final precision gate, and at the sample spacing it cannot see the
-// misplacement (the tabletop's 10° / 0.2 m start #1 then stalls at 7–44°). It gets the same
+// misplacement (the tabletop's forward case, misplacement #0, then stalls at 7–44°). It gets the same
 // clouds as the other methods (sRGB colours, covariances of the local surface as GICP's), not
 // regrun's cloud_from_view clouds with the `ideal` model's sensor covariances: with those its
 // optimum on these pairs lies 0.012–0.056° / ≤ 0.92 mm from the truth (docs/ikcp.md "Known gaps").
