@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
+
+#include "synthreg/error.hpp"
 
 namespace synthreg::eval {
 
@@ -74,11 +77,18 @@ double fraction_improved(const std::vector<float>& refined, const std::vector<fl
 
 std::vector<std::uint8_t> seen_by_other_views(const PinholeIntrinsics& k, const std::vector<std::vector<float>>& exact,
                                               const std::vector<Mat4d>& T_world_camera, std::size_t view) {
+  if (T_world_camera.size() != exact.size() || view >= exact.size())
+    throw Error("seen_by_other_views: " + std::to_string(exact.size()) + " depth images, " + std::to_string(T_world_camera.size()) +
+                " poses, view " + std::to_string(view));
+  for (std::size_t w = 0; w < exact.size(); ++w)
+    if (exact[w].size() != k.pixel_count())
+      throw Error("seen_by_other_views: depth image " + std::to_string(w) + " has " + std::to_string(exact[w].size()) +
+                  " pixels, the intrinsics " + std::to_string(k.pixel_count()));
   std::vector<std::uint8_t> seen(k.pixel_count(), 0);
-  const std::vector<float>& own = exact.at(view);
+  const std::vector<float>& own = exact[view];
   for (std::size_t w = 0; w < exact.size(); ++w) {
     if (w == view) continue;
-    const Mat4d T = rigid_inverse(T_world_camera.at(w)) * T_world_camera.at(view);
+    const Mat4d T = rigid_inverse(T_world_camera[w]) * T_world_camera[view];
     const Mat3d R = T.topLeftCorner<3, 3>();
     const Vec3d t = T.topRightCorner<3, 1>();
     for (int v = 0; v < k.height; ++v)

@@ -404,4 +404,9 @@ TEST(EvalDepth, SeenByOtherViewsIsTheAnalyticOverlapWithOcclusion) {
     }
   EXPECT_EQ(mismatches, 0u);
   EXPECT_EQ(seen0, static_cast<std::size_t>((40 - 7 - 5) * 30));
+  // Wrong shapes are errors, not out-of-range reads.
+  EXPECT_THROW((void)seen_by_other_views(k, depth, {poses[0], poses[1]}, 0), synthreg::Error);
+  EXPECT_THROW((void)seen_by_other_views(k, depth, poses, 3), synthreg::Error);
+  depth[1].pop_back();
+  EXPECT_THROW((void)seen_by_other_views(k, depth, poses, 0), synthreg::Error);
 }
