@@ -41,10 +41,13 @@ struct DatasetContext {
   bool points_ready = false;
   std::optional<std::vector<Vec3d>> surface;  ///< the exact surface in the world frame, built on first use
   std::optional<std::vector<std::vector<float>>> exact_depths;  ///< every view's exact depth (--depth-overlap), on first use
+  std::map<std::size_t, std::vector<std::uint8_t>> seen;        ///< per view: pixels another view sees, on first use
 };
 
-// The pixels of `view` another view of the dataset also sees (--depth-overlap).
-std::vector<std::uint8_t> depth_overlap(DatasetContext& ctx, std::size_t view) {
+// The pixels of `view` another view of the dataset also sees (--depth-overlap), once per view
+// for all methods.
+const std::vector<std::uint8_t>& depth_overlap(DatasetContext& ctx, std::size_t view) {
+  if (const auto it = ctx.seen.find(view); it != ctx.seen.end()) return it->second;
   if (!ctx.exact_depths) {
     std::vector<std::vector<float>> depths(ctx.dataset.views.size());
     for (std::size_t v = 0; v < depths.size(); ++v) depths[v] = read_exact_depth(ctx.dataset, v);
@@ -52,7 +55,7 @@ std::vector<std::uint8_t> depth_overlap(DatasetContext& ctx, std::size_t view) {
   }
   std::vector<Mat4d> poses;
   for (const auto& v : ctx.dataset.views) poses.push_back(v.T_world_camera);
-  return seen_by_other_views(ctx.dataset.intrinsics, *ctx.exact_depths, poses, view);
+  return ctx.seen[view] = seen_by_other_views(ctx.dataset.intrinsics, *ctx.exact_depths, poses, view);
 }
 
 PairErrors errors_of(const CloudErrors& c, const Mat4d& T_gt, const Mat4d& T) {
@@ -492,7 +495,7 @@ Evaluation evaluate(const EvalOptions& options) {
           const std::vector<float> refined = read_depth_image(f, ctx->dataset.intrinsics.width, ctx->dataset.intrinsics.height, scale);
           std::vector<float> gt = read_exact_depth(ctx->dataset, view);
           if (options.depth_overlap) {  // score only what another view sees: the rest has nothing to refine against
-            const std::vector<std::uint8_t> seen = depth_overlap(*ctx, view);
+            const std::vector<std::uint8_t>& seen = depth_overlap(*ctx, view);
             for (std::size_t i = 0; i < gt.size(); ++i)
               if (!seen[i]) gt[i] = 0.f;
           }
