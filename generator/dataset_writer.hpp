@@ -45,7 +45,8 @@ struct ViewFileKind {
 inline constexpr ViewFileKind kViewFiles[] = {
     {"rgb", "rgb", ".png"},          {"depth", "depth", ".png"},         {"gt_depth", "gt/depth", ".exr"},
     {"gt_range", "gt/range", ".exr"}, {"gt_normal", "gt/normal", ".exr"}, {"gt_instance", "gt/instance", ".png"},
-    {"cloud", "cloud", ".ply"},      {"scan", "scan", ".ply"},           {"exact_points", "exact", ".f32"}};  // exact: kShardExactFolder
+    {"cloud", "cloud", ".ply"},      {"scan", "scan", ".ply"},           {"exact_points", "exact", ".f32"},  // exact: kShardExactFolder
+    {"undistorted_rgb", "undistorted/rgb", ".png"}, {"undistorted_depth", "undistorted/depth", ".png"}};  // --undistort
 
 /// View i's file of kind `key`, relative to the dataset (or shard) folder, e.g. "gt/depth/000007.exr".
 inline std::string view_file(std::string_view key, std::size_t i) {
@@ -78,8 +79,8 @@ void move_into_place(const fs::path& tmp, const fs::path& target);
 /// The absolute output folder, refused if it exists (unless `overwrite`) or its parent does not.
 fs::path checked_target(const fs::path& output, bool overwrite);
 
-/// The image folders of a dataset, created under `dir`.
-void create_image_folders(const fs::path& dir);
+/// The image folders of a dataset, created under `dir` (with undistorted/rgb and undistorted/depth for --undistort).
+void create_image_folders(const fs::path& dir, bool undistorted);
 
 /// What the last stage of an image dataset needs: every view's pose and exact depth.
 struct ImageDatasetParts {

@@ -13,10 +13,12 @@
 #include <sstream>
 
 #include "synthreg/color.hpp"
+#include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/generator/overlap.hpp"
 #include "synthreg/generator/shard.hpp"
+#include "synthreg/generator/undistort.hpp"
 #include "synthreg/image_io.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/noise/lidar.hpp"
@@ -116,7 +118,9 @@ ViewStats view_stats(const CapturedView& v) {
 }
 
 // One view's image and cloud files. Pure function of the view: safe to run views in parallel.
-void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntrinsics& k, const CapturedView& v) {
+// `undistort` (--undistort) adds the view's rectified colour and depth.
+void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntrinsics& k, const CapturedView& v,
+                      const UndistortMap* undistort) {
   check_interrupted();
   const int w = k.width, h = k.height;
   const std::size_t n = k.pixel_count();
@@ -133,6 +137,10 @@ void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntri
     depth_mm[i] = (mm >= 1.0 && mm <= 65535.0) ? static_cast<std::uint16_t>(mm) : 0;  // beyond 65.535 m: no measurement
   }
   write_png_u16(dir / view_file("depth", index), w, h, 1, depth_mm);
+  if (undistort) {
+    write_png_u8(dir / view_file("undistorted_rgb", index), w, h, 3, undistort_bilinear(*undistort, rgb, 3));
+    write_png_u16(dir / view_file("undistorted_depth", index), w, h, 1, undistort_nearest(*undistort, depth_mm));
+  }
 
   write_exr(dir / view_file("gt_depth", index), w, h, {"Y"}, v.exact.depth);
   write_exr(dir / view_file("gt_range", index), w, h, {"Y"}, v.exact.range);
@@ -152,10 +160,6 @@ std::string pose_row(const Mat4d& T) {
 }
 
 using detail::move_into_place;
-
-nlohmann::json intrinsics_json(const PinholeIntrinsics& k) {
-  return {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
-}
 
 }  // namespace
 
@@ -502,9 +506,11 @@ fs::path checked_target(const fs::path& output_folder, bool overwrite) {
   return target;
 }
 
-void create_image_folders(const fs::path& dir) {
+void create_image_folders(const fs::path& dir, bool undistorted) {
   std::error_code ec;
-  for (const char* sub : {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"}) {
+  std::vector<const char*> folders = {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"};
+  if (undistorted) folders.insert(folders.end(), {"undistorted/rgb", "undistorted/depth"});
+  for (const char* sub : folders) {
     fs::create_directories(dir / sub, ec);
     if (ec) throw Error((dir / sub).string() + ": cannot create folder: " + ec.message());
   }
@@ -722,7 +728,15 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, co
   manifest["seed"] = opt.seed;
   manifest["rig"] = rig.description;
   manifest["camera"] = opt.camera;
-  manifest["intrinsics"] = intrinsics_json(opt.intrinsics);
+  manifest["intrinsics"] = intrinsics_to_json(opt.intrinsics);
+  // A distorted camera is format 2: a reader of v1 would take its images for a pinhole's.
+  if (!opt.intrinsics.distortion.is_none()) manifest["format_version"] = 2;
+  if (opt.undistort)
+    manifest["undistorted"] = {{"intrinsics", intrinsics_to_json(PinholeIntrinsics{opt.intrinsics.width, opt.intrinsics.height,
+                                                                                     opt.intrinsics.fx, opt.intrinsics.fy,
+                                                                                     opt.intrinsics.cx, opt.intrinsics.cy})},
+                               {"rgb", "bilinear (OpenCV remap INTER_LINEAR, 0 outside)"},
+                               {"depth", "nearest pixel (OpenCV remap INTER_NEAREST, 0 outside)"}};
   const LambertLights& l = opt.render.lights;
   manifest["shading"] = {{"model", to_string(opt.render.shading)},
                          {"ambient", l.ambient},
@@ -732,18 +746,21 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, co
                          {"fill_intensity", l.fill_intensity}};
   manifest["depth_png"] = {{"scale", kDepthPngScale}, {"unit", "1/scale metres"}, {"holds", "z-depth"}, {"invalid", 0}};
   manifest["conventions"] = {{"pose", "camera-to-world T_world_camera, OpenCV camera axes (x right, y down, z forward)"},
-                             {"pixel_center", "integer coordinates; ray ((u - cx)/fx, (v - cy)/fy, 1)"},
+                             {"pixel_center", opt.intrinsics.distortion.is_none()
+                                                  ? "integer coordinates; ray ((u - cx)/fx, (v - cy)/fy, 1)"
+                                                  : "integer coordinates; ray (x, y, 1), (x, y) = the undistorted point of "
+                                                    "((u - cx)/fx, (v - cy)/fy) (intrinsics.distortion, OpenCV)"},
                              {"world", "scene file frame; glTF +Y up"},
                              {"units", "metres"},
                              {"color", "8-bit sRGB"}};
   return manifest;
 }
 
-nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, const ViewStats& s) {
+nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, const ViewStats& s, bool undistorted) {
   std::vector<double> pose;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) pose.push_back(T_world_camera(r, c));
-  return {{"index", i},
+  nlohmann::json entry = {{"index", i},
           {"rgb", view_file("rgb", i)},
           {"depth", view_file("depth", i)},
           {"gt_depth", view_file("gt_depth", i)},
@@ -758,6 +775,11 @@ nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, cons
           {"depth_max", s.depth_max},
           {"points", s.points},
           {"depth_png_unrepresentable", s.png_unrepresentable}};
+  if (undistorted) {
+    entry["undistorted_rgb"] = view_file("undistorted_rgb", i);
+    entry["undistorted_depth"] = view_file("undistorted_depth", i);
+  }
+  return entry;
 }
 
 }  // namespace
@@ -773,6 +795,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     throw Error("--shard: index " + std::to_string(opt.shard_index) + " of count " + std::to_string(opt.shard_count) +
                 " is not a shard (need 0 <= index < count)");
   opt.intrinsics.validate("intrinsics");
+  if (opt.undistort && opt.intrinsics.distortion.is_none())
+    throw Error("--undistort needs a camera with distortion (--distortion, --fisheye or a preset that has it)");
   opt.problems.validate();
   // A given problem list is read first: a broken one fails before any rendering. Its bytes are
   // read once; a shard carries those bytes (not a later re-read of a file that may have changed).
@@ -830,10 +854,11 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   std::error_code ec;
   fs::remove_all(tmp, ec);
   FolderGuard guard(tmp);
-  detail::create_image_folders(tmp);
+  detail::create_image_folders(tmp, opt.undistort);
 
   // 3. Views in chunks: each view renders with all threads over its tiles, then a chunk's
   // files are encoded in parallel. Only exact depth is kept for the overlap pass.
+  const UndistortMap undistort_map = opt.undistort ? make_undistort_map(opt.intrinsics) : UndistortMap{};
   tbb::task_arena arena(opt.threads > 0 ? opt.threads : int{tbb::task_arena::automatic});
   const std::size_t chunk = static_cast<std::size_t>(std::max(2, arena.max_concurrency()));
   std::vector<std::vector<float>> exact_depth(n_views);
@@ -852,7 +877,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     t0 = Clock::now();
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, chunk_views.size(), [&](std::size_t j) {
-        write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j]);
+        write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j], opt.undistort ? &undistort_map : nullptr);
         stats[mine[first + j]] = view_stats(chunk_views[j]);
       });
     });
@@ -864,7 +889,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   t0 = Clock::now();
   nlohmann::json manifest = image_manifest(opt, scene, scene_path, scene_sha, *sensor, rig);
   nlohmann::json views = nlohmann::json::array();
-  for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i]));
+  for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i], opt.undistort));
   if (sharded) {
     ShardManifest shard;
     shard.index = static_cast<std::size_t>(opt.shard_index);

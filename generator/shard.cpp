@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "synthreg/dataset.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/image_io.hpp"
@@ -37,6 +38,8 @@ std::string read_bytes(const fs::path& path) {
 // The files of a view entry (dataset.json "views"), relative to the dataset folder.
 const std::vector<const char*> kImageFileKeys = {"rgb", "depth", "gt_depth", "gt_range", "gt_normal", "gt_instance", "cloud"};
 const std::vector<const char*> kScanFileKeys = {"scan"};
+// Files a view entry has only when the dataset was made with them (--undistort).
+const std::vector<const char*> kOptionalImageFileKeys = {"undistorted_rgb", "undistorted_depth"};
 
 // A merge holds every view's exact data and an overlap matrix of views²: twice the rig's
 // 100000 views (cross-source scans) is beyond any machine already.
@@ -308,14 +311,7 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
       if (per_sensor != 0 && 2 * per_sensor != n_views)
         throw Error("scan.per_sensor " + std::to_string(per_sensor) + " is not half of the " + std::to_string(n_views) + " views");
     } else {
-      const nlohmann::json& k_json = first.manifest.at("intrinsics");
-      k.width = k_json.at("width").get<int>();
-      k.height = k_json.at("height").get<int>();
-      k.fx = k_json.at("fx").get<double>();
-      k.fy = k_json.at("fy").get<double>();
-      k.cx = k_json.at("cx").get<double>();
-      k.cy = k_json.at("cy").get<double>();
-      k.validate("manifest.intrinsics");
+      k = intrinsics_from_json(first.manifest.at("intrinsics"), "manifest.intrinsics");
     }
     return 0;
   });
@@ -346,6 +342,13 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
       view.entry = v;
       in_file(where + "view " + std::to_string(i) + ": ", [&] {
         for (const char* key : scan ? kScanFileKeys : kImageFileKeys) (void)entry_file(v, key, i);
+        for (const char* key : kOptionalImageFileKeys) {
+          if (scan) break;
+          if (v.contains(key) != first.manifest.contains("undistorted"))
+            throw Error(std::string(key) + (v.contains(key) ? " in a dataset without" : " missing in a dataset with") +
+                        " rectified images (manifest.undistorted)");
+          if (v.contains(key)) (void)entry_file(v, key, i);
+        }
         view.pose = pose_from(v, scan ? "T_world_sensor" : "T_world_camera");
         if (scan) view.points = unsigned_field(v, "points");
         return 0;
@@ -413,12 +416,15 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
     fs::create_directories(tmp / "scan", ec);
     if (ec) throw Error((tmp / "scan").string() + ": cannot create folder: " + ec.message());
   } else {
-    detail::create_image_folders(tmp);
+    detail::create_image_folders(tmp, first.manifest.contains("undistorted"));
   }
   nlohmann::json entries = nlohmann::json::array();
   for (std::size_t i = 0; i < n_views; ++i) {
     const fs::path& dir = shard_dirs[views[i].shard];
-    for (const char* key : scan ? kScanFileKeys : kImageFileKeys) {
+    std::vector<const char*> keys = scan ? kScanFileKeys : kImageFileKeys;
+    for (const char* key : kOptionalImageFileKeys)
+      if (!scan && views[i].entry.contains(key)) keys.push_back(key);
+    for (const char* key : keys) {
       check_interrupted();
       const std::string rel = detail::view_file(key, i);
       write_file_checked(tmp / rel, read_bytes(dir / rel));

@@ -2,8 +2,11 @@
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
@@ -43,6 +46,28 @@ std::vector<std::string> recorded_command_line(int argc, char** argv) {
     out.push_back(a);
   next:;
   }
+  return out;
+}
+
+// `--distortion` / `--fisheye`: exactly `count` comma-separated decimal numbers (no base
+// prefixes, no inf or nan), or "none". Throws synthreg::Error naming the option.
+std::optional<std::vector<double>> parse_coefficients(const std::string& text, std::size_t count, const char* option,
+                                                      const char* names) {
+  if (text == "none") return std::nullopt;
+  std::vector<double> out;
+  std::size_t start = 0;
+  while (start <= text.size()) {
+    const std::size_t end = std::min(text.find(',', start), text.size());
+    double value = 0.0;
+    const auto [ptr, ec] = std::from_chars(text.data() + start, text.data() + end, value);
+    if (ec != std::errc() || ptr != text.data() + end || start == end || !std::isfinite(value))
+      throw synthreg::Error(std::string(option) + ": '" + text.substr(start, end - start) + "' is not a finite decimal number");
+    out.push_back(value);
+    start = end + 1;
+  }
+  if (out.size() != count)
+    throw synthreg::Error(std::string(option) + " takes " + std::to_string(count) + " numbers " + names + " (or none), got " +
+                          std::to_string(out.size()));
   return out;
 }
 
@@ -126,6 +151,14 @@ int main(int argc, char** argv) {
   app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
   app.add_option("--cy", cy, "Principal point y (default: preset, or (height-1)/2 if the size changed)");
   app.add_flag("--list-cameras", list_cameras, "List the intrinsics presets and exit");
+  std::string distortion, fisheye;
+  app.add_option("--distortion", distortion,
+                 "Lens distortion k1,k2,p1,p2,k3: OpenCV's Brown-Conrady coefficients in OpenCV's order, for colour and depth "
+                 "(default: the preset's; none = a pinhole; docs/sensors.md)");
+  app.add_option("--fisheye", fisheye, "Fisheye lens k1,k2,k3,k4: OpenCV's fisheye (Kannala-Brandt) model instead of --distortion");
+  app.add_flag("--undistort", opt.undistort,
+               "Also write rectified colour and depth (undistorted/, same K, no distortion) as drivers and OpenCV's "
+               "initUndistortRectifyMap + remap make them");
   app.add_option("--sensor", opt.sensor,
                  "Sensor model: ideal | gaussian | kinect_v1 | tof (images), vlp16 | hdl64 | tls (scans: scan/*.ply "
                  "instead of images; docs/sensors.md)")
@@ -184,9 +217,14 @@ int main(int argc, char** argv) {
   }
 
   if (list_cameras) {
-    for (const auto& p : synthreg::camera_presets())
+    for (const auto& p : synthreg::camera_presets()) {
       std::printf("%-20s %5dx%-5d fx=%.1f fy=%.1f cx=%.1f cy=%.1f  %s\n", p.name.c_str(), p.intrinsics.width,
                   p.intrinsics.height, p.intrinsics.fx, p.intrinsics.fy, p.intrinsics.cx, p.intrinsics.cy, p.description.c_str());
+      if (p.intrinsics.distortion.is_none()) continue;
+      std::string coefficients;
+      for (const double c : p.intrinsics.distortion.coefficients()) coefficients += (coefficients.empty() ? "" : ",") + std::to_string(c);
+      std::printf("%-20s %s %s\n", "", p.intrinsics.distortion.name().c_str(), coefficients.c_str());
+    }
     return 0;
   }
 
@@ -218,8 +256,28 @@ int main(int argc, char** argv) {
     if (fy > 0) k.fy = fy;
     k.cx = cx >= 0 ? cx : (resized ? 0.5 * (k.width - 1) : k.cx);
     k.cy = cy >= 0 ? cy : (resized ? 0.5 * (k.height - 1) : k.cy);
+    try {
+      if (!distortion.empty() && !fisheye.empty()) throw synthreg::Error("--distortion and --fisheye: give one lens model");
+      if (!distortion.empty()) {
+        const auto c = parse_coefficients(distortion, 5, "--distortion", "k1,k2,p1,p2,k3");
+        k.distortion = c ? synthreg::LensDistortion::brown_conrady({(*c)[0], (*c)[1], (*c)[2], (*c)[3], (*c)[4]}, "--distortion")
+                         : synthreg::LensDistortion{};
+      }
+      if (!fisheye.empty()) {
+        const auto c = parse_coefficients(fisheye, 4, "--fisheye", "k1,k2,k3,k4");
+        k.distortion = c ? synthreg::LensDistortion::kannala_brandt({(*c)[0], (*c)[1], (*c)[2], (*c)[3]}, "--fisheye")
+                         : synthreg::LensDistortion{};
+      }
+      if (!distortion.empty() || !fisheye.empty()) k.validate(distortion.empty() ? "--fisheye" : "--distortion");
+      if (opt.undistort && k.distortion.is_none())
+        throw synthreg::Error("--undistort needs a camera with distortion (--distortion, --fisheye or a preset that has it)");
+    } catch (const synthreg::Error& e) {
+      std::fprintf(stderr, "synthgen: %s\n", e.what());
+      return 2;
+    }
+    const bool lens_changed = !distortion.empty() || !fisheye.empty();
     opt.intrinsics = k;
-    opt.camera = (resized || fx > 0 || fy > 0 || cx >= 0 || cy >= 0) ? camera + "+custom" : camera;
+    opt.camera = (resized || fx > 0 || fy > 0 || cx >= 0 || cy >= 0 || lens_changed) ? camera + "+custom" : camera;
     opt.rig.height_given = rig_height->count() > 0;
     for (const std::string& kv : sensor_params) {
       const auto eq = kv.find('=');

@@ -49,6 +49,17 @@ Vec3f sample_color_row(const std::vector<Vec3f>& image, int w, int h, double x, 
   return (1.f - ax) * image[row + static_cast<std::size_t>(x0)] + ax * image[row + static_cast<std::size_t>(x1)];
 }
 
+/// Bilinear sample of a colour image at continuous pixel coordinates (black outside, as sample_color_row).
+Vec3f sample_color(const std::vector<Vec3f>& image, int w, int h, const Vec2d& uv) {
+  if (!(uv.x() >= -0.5 && uv.x() < w - 0.5 && uv.y() >= -0.5 && uv.y() < h - 0.5)) return Vec3f::Zero();
+  const double x = std::clamp(uv.x(), 0.0, static_cast<double>(w - 1)), y = std::clamp(uv.y(), 0.0, static_cast<double>(h - 1));
+  const int x0 = std::min(static_cast<int>(x), w - 1), x1 = std::min(x0 + 1, w - 1);
+  const int y0 = std::min(static_cast<int>(y), h - 1), y1 = std::min(y0 + 1, h - 1);
+  const auto ax = static_cast<float>(x - x0), ay = static_cast<float>(y - y0);
+  const auto at = [&](int xx, int yy) { return image[static_cast<std::size_t>(yy) * static_cast<std::size_t>(w) + static_cast<std::size_t>(xx)]; };
+  return (1.f - ay) * ((1.f - ax) * at(x0, y0) + ax * at(x1, y0)) + ay * ((1.f - ax) * at(x0, y1) + ax * at(x1, y1));
+}
+
 /// Where pixel (u, v)'s shadow ray goes in the ray array: 4x4 pixel blocks in raster order of
 /// blocks, raster order inside a block, so that each 16-ray packet of
 /// `RayCaster::occluded_coherent` is one block (coherent: one origin, neighbouring directions).
@@ -201,6 +212,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   const Vec3d t_world_camera = context.T_world_camera.topRightCorner<3, 1>();
   const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
   const double inv_fx = 1.0 / k.fx, inv_fy = 1.0 / k.fy;
+  const bool distorted = !k.distortion.is_none();
   // Steps 1a and 1b by batches of kBlockRows block rows (a block row: 4 image rows, one row of
   // 16-ray packets): a batch's shadow rays are cast right after they are built, while they are
   // still in cache (640 packets, 650 kB at 640 px), in the same pass (ray order and answers as one
@@ -221,7 +233,8 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
           theta[i] = 0.f;
           measurable[i] = 0;
           if (!(exact.depth[i] > 0.f)) continue;
-          const Vec3d ray_z1((u - k.cx) * inv_fx, (v - k.cy) * inv_fy, 1.0);  // k.ray_z1(u, v) without its divisions
+          // A pinhole's k.ray_z1(u, v) without its divisions (the bits every dataset so far has).
+          const Vec3d ray_z1 = distorted ? k.ray_z1(u, v) : Vec3d((u - k.cx) * inv_fx, (v - k.cy) * inv_fy, 1.0);
           const double cos_theta =
               std::min(1.0, std::abs(ray_z1.dot(exact.normal[i].cast<double>())) / std::sqrt(ray_z1.squaredNorm()));
           theta[i] = std::acos(static_cast<float>(cos_theta));  // θ is kept in float: float acos is enough
@@ -344,8 +357,14 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
       // colour camera and takes the colour found there (no visibility test, so a point hidden
       // from the colour camera takes the occluder's colour, as on the device). Pixels without a
       // measurement use the exact surface so that the colour image stays complete.
-      // The colour camera differs only by rgb_offset_x along x, so the point z * ray_z1(u, v)
-      // projects to (u - fx * rgb_offset_x / z, v): a sample along the row.
+      // The colour camera differs only by rgb_offset_x along x, so for a pinhole the point
+      // z * ray_z1(u, v) projects to (u - fx * rgb_offset_x / z, v): a sample along the row.
+      // Through a lens model the point is projected as it is.
+      if (distorted) {
+        const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
+        if (z > 0.0) m.color[i] = sample_color(rgb.color, w, h, k.project(z * k.ray_z1(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0)));
+        continue;
+      }
       if (m.valid[i] && step_entry >= 0) {
         m.color[i] = sample_color_row(rgb.color, w, h, u - disparity.shift[static_cast<std::size_t>(step_entry)], v);
         continue;

@@ -174,6 +174,7 @@ std::vector<IndirectReturn> one_bounce(const Frame& exact, const SensorContext& 
         const Vec3d p_camera = R.transpose() * (p2 - camera);
         if (!(p_camera.z() > 0)) continue;
         const Vec2d px = K.project(p_camera);
+        if (!px.allFinite()) continue;  // beyond the lens model's fold
         const long pu = std::lround(px.x()), pv = std::lround(px.y());
         if (pu < 0 || pv < 0 || pu >= exact.width || pv >= exact.height) continue;
         const std::size_t q = exact.index(static_cast<int>(pu), static_cast<int>(pv));

@@ -14,6 +14,25 @@ void PinholeIntrinsics::validate(const std::string& where) const {
   for (const auto& [name, value] : {std::pair{"fx", fx}, {"fy", fy}, {"cx", cx}, {"cy", cy}})
     if (!std::isfinite(value)) throw Error(where + ": " + name + " is not finite");
   if (fx <= 0 || fy <= 0) throw Error(where + ": focal lengths must be positive");
+  if (distortion.is_none()) return;
+  // The border holds the image's largest distorted radii (the normalised distorted point is
+  // affine in the pixel): where the model inverts there with a positive Jacobian, within the
+  // radius where it folds, every pixel inside has its own ray.
+  const auto check = [&](int u, int v) {
+    const Vec3d ray = ray_z1(u, v);
+    if (!ray.allFinite() || !(distortion.jacobian_determinant({ray.x(), ray.y()}) > 0.0))
+      throw Error(where + ": distortion " + distortion.name() + ": the lens model folds at pixel (" + std::to_string(u) + ", " +
+                  std::to_string(v) + ") of the " + std::to_string(width) + "x" + std::to_string(height) +
+                  " image (no unique ray through it): the coefficients do not describe a lens for this image");
+  };
+  for (int u = 0; u < width; ++u) {
+    check(u, 0);
+    check(u, height - 1);
+  }
+  for (int v = 0; v < height; ++v) {
+    check(0, v);
+    check(width - 1, v);
+  }
 }
 
 bool depth_sees(const PinholeIntrinsics& k, const std::vector<float>& depth, const Vec3d& p) {
@@ -41,6 +60,15 @@ const std::vector<CameraPreset>& camera_presets() {
        {640, 576, 504.0, 504.0, 319.5, 287.5}},
       {"primesense_qvga", "PrimeSense / Kinect v1 at 320x240",
        {320, 240, 262.5, 262.5, 159.5, 119.5}},
+      // The TUM RGB-D benchmark's calibrations of its Kinect v1 colour cameras (Sturm et al.,
+      // IROS 2012; the benchmark's "File Formats", intrinsic calibration table): OpenCV's
+      // Brown–Conrady coefficients d0..d4 = k1, k2, p1, p2, k3 (its freiburg3 row has none).
+      {"tum_fr1_rgb", "TUM RGB-D freiburg1 Kinect v1 colour camera, 640x480, Brown-Conrady distortion",
+       {640, 480, 517.3, 516.5, 318.6, 255.3,
+        LensDistortion::brown_conrady({0.2624, -0.9531, -0.0054, 0.0026, 1.1633}, "camera preset tum_fr1_rgb")}},
+      {"tum_fr2_rgb", "TUM RGB-D freiburg2 Kinect v1 colour camera, 640x480, Brown-Conrady distortion",
+       {640, 480, 520.9, 521.0, 325.1, 249.7,
+        LensDistortion::brown_conrady({0.2312, -0.7849, -0.0033, -0.0001, 0.9172}, "camera preset tum_fr2_rgb")}},
   };
   return presets;
 }

@@ -66,6 +66,41 @@ fs::path optional_file(const fs::path& root, const nlohmann::json& view, const c
 
 }  // namespace
 
+nlohmann::json intrinsics_to_json(const PinholeIntrinsics& k) {
+  nlohmann::json j = {{"width", k.width}, {"height", k.height}, {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}};
+  if (k.distortion.is_none()) return j;
+  const std::span<const double> c = k.distortion.coefficients();
+  j["distortion"] = {{"model", k.distortion.name()}, {"coefficients", std::vector<double>(c.begin(), c.end())}};
+  j["camera_matrix"] = {{k.fx, 0.0, k.cx}, {0.0, k.fy, k.cy}, {0.0, 0.0, 1.0}};
+  return j;
+}
+
+PinholeIntrinsics intrinsics_from_json(const nlohmann::json& k, const std::string& where) {
+  PinholeIntrinsics out;
+  out.width = whole_number(k, "width", where);
+  out.height = whole_number(k, "height", where);
+  out.fx = number(k, "fx", where);
+  out.fy = number(k, "fy", where);
+  out.cx = number(k, "cx", where);
+  out.cy = number(k, "cy", where);
+  if (k.contains("distortion")) {
+    const std::string dw = where + ": distortion";
+    const nlohmann::json& d = k.at("distortion");
+    const std::string model = optional_string(d, "model", dw);
+    const nlohmann::json& c = field(d, "coefficients", dw);
+    if (!c.is_array()) throw Error(dw + ": field 'coefficients' is not an array");
+    std::vector<double> coefficients;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (!c[i].is_number() || !std::isfinite(c[i].get<double>()))
+        throw Error(dw + ": coefficients[" + std::to_string(i) + "] is not a finite number");
+      coefficients.push_back(c[i].get<double>());
+    }
+    out.distortion = LensDistortion::from_name(model, coefficients, dw);
+  }
+  out.validate(where);
+  return out;
+}
+
 const DatasetView& Dataset::view(std::size_t index) const {
   if (index >= views.size())
     throw Error((root / "dataset.json").string() + ": view " + std::to_string(index) + " does not exist (" +
@@ -92,7 +127,10 @@ Dataset open_dataset(const fs::path& dir) {
   const nlohmann::json& m = d.manifest;
   if (!m.is_object() || !m.contains("format") || m.at("format") != "synthreg-dataset")
     throw Error(where + ": field 'format' is not \"synthreg-dataset\"");
-  if (number(m, "format_version", where) != 1.0) throw Error(where + ": field 'format_version': only version 1 is known");
+  const double version = number(m, "format_version", where);
+  if (version != 1.0 && version != 2.0)
+    throw Error(where + ": field 'format_version': only versions 1 and 2 are known (this build reads up to " +
+                std::to_string(kDatasetFormatVersionMax) + ")");
   if (m.contains("output")) {
     const nlohmann::json& output = m.at("output");
     if (output != "scan") throw Error(where + ": field 'output' is " + output.dump() + ", expected \"scan\" (or absent for images)");
@@ -102,15 +140,7 @@ Dataset open_dataset(const fs::path& dir) {
   if (m.contains("scene") && m.at("scene").is_object()) d.scene_sha256 = optional_string(m.at("scene"), "sha256", where + ": scene");
 
   if (!d.is_scan()) {
-    const nlohmann::json& k = field(m, "intrinsics", where);
-    const std::string kw = where + ": intrinsics";
-    d.intrinsics.width = whole_number(k, "width", kw);
-    d.intrinsics.height = whole_number(k, "height", kw);
-    d.intrinsics.fx = number(k, "fx", kw);
-    d.intrinsics.fy = number(k, "fy", kw);
-    d.intrinsics.cx = number(k, "cx", kw);
-    d.intrinsics.cy = number(k, "cy", kw);
-    d.intrinsics.validate(kw);
+    d.intrinsics = intrinsics_from_json(field(m, "intrinsics", where), where + ": intrinsics");
     if (m.contains("depth_png")) d.depth_scale = number(m.at("depth_png"), "scale", where + ": depth_png");
     if (!(d.depth_scale > 0)) throw Error(where + ": depth_png.scale must be positive");
   }

@@ -1,29 +1,51 @@
 #pragma once
-// Pinhole camera intrinsics, OpenCV convention: pixel (u, v) has its centre at integer
-// coordinates, its ray in the camera frame is ((u - cx)/fx, (v - cy)/fy, 1).
+// Camera intrinsics, OpenCV convention: the pinhole camera matrix K = [fx 0 cx; 0 fy cy; 0 0 1]
+// and OpenCV's lens distortion (lens_distortion.hpp). Pixel (u, v) has its centre at integer
+// coordinates; without distortion its ray in the camera frame is ((u - cx)/fx, (v - cy)/fy, 1),
+// with it the undistorted normalised point of ((u - cx)/fx, (v - cy)/fy). Every consumer of
+// intrinsics (the ray caster, sensor models, clouds, overlap, registration, evaluation) goes
+// through ray_z1 and project, so a distorted camera stays exact everywhere.
 #include <string>
 #include <vector>
 
 #include "synthreg/geometry.hpp"
+#include "synthreg/lens_distortion.hpp"
 
 namespace synthreg {
 
 struct PinholeIntrinsics {
+  PinholeIntrinsics() = default;
+  PinholeIntrinsics(int width_, int height_, double fx_, double fy_, double cx_, double cy_, LensDistortion distortion_ = {})
+      : width(width_), height(height_), fx(fx_), fy(fy_), cx(cx_), cy(cy_), distortion(distortion_) {}
+
   int width = 640;
   int height = 480;
   double fx = 525.0;
   double fy = 525.0;
   double cx = 319.5;
   double cy = 239.5;
+  LensDistortion distortion;  ///< none by default: a pinhole
 
-  /// Un-normalised ray direction with z = 1, so the hit distance along it is the z-depth.
-  [[nodiscard]] Vec3d ray_z1(double u, double v) const { return {(u - cx) / fx, (v - cy) / fy, 1.0}; }
-  /// Projection of a camera-frame point (z > 0) to continuous pixel coordinates.
-  [[nodiscard]] Vec2d project(const Vec3d& p) const { return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy}; }
+  /// Un-normalised ray direction with z = 1, so the hit distance along it is the z-depth. With
+  /// distortion the ray through the exact inverse of the lens model (NaN where it has none).
+  [[nodiscard]] Vec3d ray_z1(double u, double v) const {
+    if (distortion.is_none()) return {(u - cx) / fx, (v - cy) / fy, 1.0};
+    const Vec2d xy = distortion.undistort({(u - cx) / fx, (v - cy) / fy});
+    return {xy.x(), xy.y(), 1.0};
+  }
+  /// Projection of a camera-frame point (z > 0) to continuous pixel coordinates, through the
+  /// lens model (cv::projectPoints); NaN for a point beyond the radius where the model folds.
+  [[nodiscard]] Vec2d project(const Vec3d& p) const {
+    if (distortion.is_none()) return {fx * p.x() / p.z() + cx, fy * p.y() / p.z() + cy};
+    const Vec2d xy = distortion.distort({p.x() / p.z(), p.y() / p.z()});
+    return {fx * xy.x() + cx, fy * xy.y() + cy};
+  }
   [[nodiscard]] std::size_t pixel_count() const {
     return static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   }
-  /// Throws synthreg::Error (naming `where`) unless sizes are positive and values finite.
+  /// Throws synthreg::Error (naming `where`) unless sizes are positive and values finite, and,
+  /// with distortion, unless every pixel has a ray: the lens model inverts on the image border,
+  /// within the radius where it folds, with a positive Jacobian (the map does not fold inside).
   void validate(const std::string& where) const;
 };
 

@@ -47,6 +47,15 @@ struct Dataset {
   [[nodiscard]] Mat4d T_target_source(std::size_t source, std::size_t target) const;
 };
 
+/// dataset.json's `intrinsics`: width, height, fx, fy, cx, cy and, for a distorted camera, the
+/// OpenCV form (`camera_matrix`, 3 rows, and `distortion`: `model` and `coefficients` in
+/// OpenCV's order). A pinhole writes the six numbers only, as format v1 did.
+[[nodiscard]] nlohmann::json intrinsics_to_json(const PinholeIntrinsics& k);
+/// The inverse; checks every field and validate()s the camera. Throws synthreg::Error naming `where` and the field.
+[[nodiscard]] PinholeIntrinsics intrinsics_from_json(const nlohmann::json& k, const std::string& where);
+/// The dataset format versions this build reads (docs/dataset_format.md): 1, and 2 (a camera with distortion).
+inline constexpr int kDatasetFormatVersionMax = 2;
+
 /// Opens `dir/dataset.json` of either kind and checks format, version and every view's pose
 /// (16 finite numbers, rigid). Image datasets: the intrinsics and `T_world_camera`; scan datasets
 /// (`"output": "scan"`): `T_world_sensor` and the `scan` file of every view. Throws

@@ -56,6 +56,9 @@ struct GenerateOptions {
   /// speed during its revolution, starting at the rig pose (docs/sensors/lidar.md). 0 = static.
   double platform_speed = 0.0;
   RenderOptions render;
+  /// Also write each view's rectified colour and depth (undistorted/, generator/undistort.hpp);
+  /// needs a distorted camera.
+  bool undistort = false;
   ProblemSpec problems;
   std::uint64_t seed = 0;
   int threads = 0;                           ///< 0 = all cores; never changes the output
