@@ -164,7 +164,7 @@ TEST_F(ScanDataset, MalformedManifestNamesFileAndField) {
   expect_manifest_error("sensor_number", [](J& m) { m["views"][1]["sensor"] = 3; }, "views[1]: field 'sensor' is not a model name");
   expect_manifest_error("index", [](J& m) { m["views"][1]["index"] = 2; }, "views[1]: field 'index' is not 1");
   expect_manifest_error("output", [](J& m) { m["output"] = "lidar"; }, "field 'output' is \"lidar\"");
-  expect_manifest_error("version", [](J& m) { m["format_version"] = 2; }, "field 'format_version'");
+  expect_manifest_error("version", [](J& m) { m["format_version"] = 3; }, "field 'format_version'");
   // Without "output": "scan" it is read as an image dataset, with the image reader's messages.
   expect_manifest_error("image", [](J& m) { m.erase("output"); }, "missing field 'intrinsics'");
 }
