@@ -1,4 +1,5 @@
-// File formats and small utilities: poses, PLY, RNG, colour, intrinsics presets.
+// File formats and small utilities: poses, PLY, RNG, colour, intrinsics presets, and which
+// output folders --overwrite may replace.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -7,6 +8,7 @@
 #include "synthreg/camera.hpp"
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/output_folder.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/rng.hpp"
@@ -153,4 +155,115 @@ TEST(Camera, PresetsAndValidation) {
   // Pixel centre convention: the ray of (cx, cy) is the optical axis; projection inverts ray_z1.
   const Vec3d p = k.ray_z1(100, 200) * 2.5;
   EXPECT_LT((k.project(p) - Vec2d(100, 200)).norm(), 1e-12);
+}
+
+// check_output_folder: nothing there, or an empty folder, or a folder the tool wrote holding only
+// its names may be replaced; anything else is refused naming an entry, and nothing is touched.
+TEST(OutputFolder, ReplacesOnlyAnEmptyFolderOrOneTheToolWrote) {
+  namespace fs = std::filesystem;
+  test::TempDir dir("output_folder");
+  const auto put = [](const fs::path& file, const std::string& text) {
+    fs::create_directories(file.parent_path());
+    test::write_text(file, text);
+  };
+  const auto refusal = [](const fs::path& folder, OutputFolder kind, bool overwrite) -> std::string {
+    try {
+      check_output_folder(folder, kind, overwrite);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  // Nothing there: any kind, with or without --overwrite. Something there: --overwrite needed,
+  // even for an empty folder.
+  for (const OutputFolder kind : {OutputFolder::dataset, OutputFolder::method, OutputFolder::journal, OutputFolder::report})
+    for (const bool overwrite : {false, true}) EXPECT_EQ(refusal(dir / "none", kind, overwrite), "");
+  fs::create_directories(dir / "empty");
+  EXPECT_EQ(refusal(dir / "empty", OutputFolder::dataset, false), (dir / "empty").string() + ": exists (use --overwrite to replace it)");
+  EXPECT_EQ(refusal(dir / "empty", OutputFolder::dataset, true), "");
+
+  // A user's folder: the first file by name is named, with the folder as given (a trailing slash too).
+  const fs::path thesis = dir / "precious";
+  put(thesis / "thesis.tex", "x");
+  put(thesis / "zz.txt", "x");
+  fs::create_directories(thesis / "chapters");
+  EXPECT_EQ(refusal(thesis, OutputFolder::dataset, true),
+            thesis.string() + ": --overwrite refuses to replace a folder synthgen did not write (it holds " + thesis.string() + "/thesis.tex)");
+  EXPECT_EQ(refusal(thesis.string() + "/", OutputFolder::report, true),
+            thesis.string() + "/: --overwrite refuses to replace a folder regeval did not write (it holds " + thesis.string() + "/thesis.tex)");
+  fs::create_directories(dir / "only_folders" / "sub");
+  EXPECT_NE(refusal(dir / "only_folders", OutputFolder::method, true).find("(it holds " + (dir / "only_folders" / "sub").string() + "/)"),
+            std::string::npos);
+  // A file or a symbolic link where the folder would go.
+  put(dir / "a_file", "x");
+  EXPECT_NE(refusal(dir / "a_file", OutputFolder::dataset, true).find("refuses to replace a file"), std::string::npos);
+
+  // A dataset synthgen wrote (image views, a 7-digit index) is replaced; so is a shard folder.
+  const fs::path ds = dir / "ds";
+  put(ds / "dataset.json", R"({"format": "synthreg-dataset", "tool": "synthgen", "views": []})");
+  for (const char* f : {"pairs.csv", "problems.csv", "camera_intrinsic.json", "rgb/000000.png", "gt/depth/000000.exr", "cloud/1000000.ply"})
+    put(ds / f, "x");
+  fs::create_directories(ds / "gt" / "normal");
+  EXPECT_EQ(refusal(ds, OutputFolder::dataset, true), "");
+  fs::create_directory_symlink(ds, dir / "link");
+  EXPECT_NE(refusal(dir / "link", OutputFolder::dataset, true).find("refuses to replace a symbolic link"), std::string::npos);
+  const fs::path shard = dir / "shard";
+  put(shard / "shard.json", R"({"format": "synthreg-shard"})");
+  for (const char* f : {"problems_from.csv", "scan/000001.ply", "exact/000001.f32"}) put(shard / f, "x");
+  EXPECT_EQ(refusal(shard, OutputFolder::dataset, true), "");
+  // ... but not with anything else in it: the first foreign entry by name is named (a folder
+  // without descending into it), and how many more there are. Nothing is removed.
+  put(ds / "notes.txt", "mine");
+  put(ds / "rgb" / "00001.png", "x");  // five digits: not a name synthgen gives
+  put(ds / "mine" / "deep" / "file", "x");
+  EXPECT_EQ(refusal(ds, OutputFolder::dataset, true), ds.string() + ": --overwrite refuses to replace it: it holds " + ds.string() +
+                                                          "/mine/, which synthgen did not write (and 2 more such entries)");
+  fs::remove_all(ds / "mine");
+  fs::remove(ds / "rgb" / "00001.png");
+  EXPECT_EQ(refusal(ds, OutputFolder::dataset, true),
+            ds.string() + ": --overwrite refuses to replace it: it holds " + ds.string() + "/notes.txt, which synthgen did not write");
+  EXPECT_EQ(test::read_text(ds / "notes.txt"), "mine");
+  fs::remove(ds / "notes.txt");
+  fs::create_symlink(ds / "pairs.csv", ds / "rgb" / "000001.png");  // a synthgen name, but a link
+  EXPECT_NE(refusal(ds, OutputFolder::dataset, true).find(ds.string() + "/rgb/000001.png, which"), std::string::npos);
+  fs::remove(ds / "rgb" / "000001.png");
+  // Another kind's folder is not this tool's; a manifest of another tool or broken JSON marks nothing.
+  EXPECT_NE(refusal(ds, OutputFolder::report, true).find("a folder regeval did not write (it holds " + ds.string() + "/camera_intrinsic.json)"),
+            std::string::npos);
+  put(ds / "dataset.json", R"({"format": "synthreg-dataset", "tool": "someone-else"})");
+  EXPECT_NE(refusal(ds, OutputFolder::dataset, true).find("a folder synthgen did not write"), std::string::npos);
+  put(ds / "dataset.json", R"({"format": "synthreg-dataset", "tool": "synthgen")");
+  EXPECT_NE(refusal(ds, OutputFolder::dataset, true).find("a folder synthgen did not write"), std::string::npos);
+
+  // regrun's method folder and journal (with a killed write's temporary record), regeval's report.
+  const fs::path method = dir / "results" / "icp_p2l";
+  put(method / "method.json", R"({"name": "icp_p2l", "tool": "regrun"})");
+  for (const char* f : {"estimates.csv", "iterations.csv", "trajectory.txt", "fused.ply", "depth/000003.png"}) put(method / f, "x");
+  EXPECT_EQ(refusal(method, OutputFolder::method, true), "");
+  put(method / "depth" / "000003.exr", "x");
+  EXPECT_NE(refusal(method, OutputFolder::method, true).find(method.string() + "/depth/000003.exr, which regrun did not write"), std::string::npos);
+  const fs::path journal = dir / "results" / ".partial" / "icp_p2l";
+  put(journal / "run.json", R"({"format": "regrun-journal", "format_version": 1})");
+  for (const char* f : {"000000.json", ".000001.json.tmp-4242", ".run.json.tmp-7"}) put(journal / f, "x");
+  EXPECT_EQ(refusal(journal, OutputFolder::journal, true), "");
+  EXPECT_NE(refusal(journal, OutputFolder::method, true).find("a folder regrun did not write"), std::string::npos);
+  const fs::path report = dir / "results" / "report";
+  put(report / "summary.json", R"({"format": "regeval-summary", "format_version": 1})");
+  for (const char* f : {"per_problem.csv", "summary.csv", "summary.md", "report.html", "trajectory.csv", "recon.csv", "depth.csv"})
+    put(report / f, "x");
+  EXPECT_EQ(refusal(report, OutputFolder::report, true), "");
+  put(report / "summary.json", R"({"format": "something-else"})");
+  EXPECT_NE(refusal(report, OutputFolder::report, true).find("a folder regeval did not write"), std::string::npos);
+
+  // The names themselves: files and the folders they lie in, by kind.
+  EXPECT_TRUE(output_folder_name(OutputFolder::dataset, "gt", true));
+  EXPECT_TRUE(output_folder_name(OutputFolder::dataset, "gt/instance", true));
+  EXPECT_TRUE(output_folder_name(OutputFolder::dataset, "gt/instance/000042.png", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::dataset, "gt/instance/000042.png", true));
+  EXPECT_FALSE(output_folder_name(OutputFolder::dataset, "gt", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::dataset, "gt/instance/000042.exr", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::dataset, "rgb/00004a.png", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::method, "dataset.json", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::journal, ".000001.json.tmp-", false));
+  EXPECT_FALSE(output_folder_name(OutputFolder::report, "summary.json.bak", false));
 }
