@@ -72,10 +72,15 @@ class FolderGuard {
   fs::path path_;
 };
 
-/// Renames `tmp` to `target`; an old `target` (--overwrite) is only removed once the new one is in place.
-void move_into_place(const fs::path& tmp, const fs::path& target);
+/// Renames `tmp` to `target`; an old `target` (`overwrite`) is only removed once the new one is in
+/// place, and only if check_output_folder still accepts it.
+void move_into_place(const fs::path& tmp, const fs::path& target, bool overwrite);
 
-/// The absolute output folder, refused if it exists (unless `overwrite`) or its parent does not.
+/// The absolute output folder: `output` without a trailing separator.
+fs::path target_folder(const fs::path& output);
+
+/// target_folder(output), refused if it exists (unless `overwrite` and synthgen wrote it:
+/// check_output_folder) or its parent does not.
 fs::path checked_target(const fs::path& output, bool overwrite);
 
 /// The image folders of a dataset, created under `dir`.

@@ -20,6 +20,7 @@
 #include "synthreg/image_io.hpp"
 #include "synthreg/interrupt.hpp"
 #include "synthreg/noise/lidar.hpp"
+#include "synthreg/output_folder.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/scan_ply.hpp"
 #include "synthreg/sha256.hpp"
@@ -455,7 +456,7 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
   summary.seconds_write += seconds_since(t0);
 
   check_interrupted();  // the last safe point: after the rename the dataset is complete
-  move_into_place(tmp, target);
+  move_into_place(tmp, target, opt.overwrite);
   guard.release();
   summary.output = target;
   summary.views = static_cast<int>(mine.size());
@@ -475,7 +476,9 @@ GenerateSummary generate_scans(const GenerateOptions& opt, const Scene& scene, c
 
 namespace detail {
 
-void move_into_place(const fs::path& tmp, const fs::path& target) {
+void move_into_place(const fs::path& tmp, const fs::path& target, bool overwrite) {
+  // Checked again here: a long run may find the folder changed since checked_target.
+  check_output_folder(target, OutputFolder::dataset, overwrite);
   std::error_code ec;
   if (fs::exists(target, ec)) {
     const fs::path old = sibling(target, ".old-");
@@ -493,11 +496,15 @@ void move_into_place(const fs::path& tmp, const fs::path& target) {
   }
 }
 
-fs::path checked_target(const fs::path& output_folder, bool overwrite) {
+fs::path target_folder(const fs::path& output_folder) {
   const fs::path output = fs::absolute(output_folder).lexically_normal();
-  const fs::path target = output.has_filename() ? output : output.parent_path();
+  return output.has_filename() ? output : output.parent_path();
+}
+
+fs::path checked_target(const fs::path& output_folder, bool overwrite) {
+  const fs::path target = target_folder(output_folder);
+  check_output_folder(target, OutputFolder::dataset, overwrite);
   std::error_code ec;
-  if (fs::exists(target, ec) && !overwrite) throw Error(target.string() + ": output folder exists (use --overwrite to replace it)");
   if (!fs::is_directory(target.parent_path(), ec)) throw Error(target.string() + ": parent folder does not exist");
   return target;
 }
@@ -891,7 +898,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
 
   // 6. Into place.
   check_interrupted();  // the last safe point: after the rename the dataset is complete
-  move_into_place(tmp, target);
+  move_into_place(tmp, target, opt.overwrite);
   guard.release();
 
   double valid_sum = 0.0, lo = std::numeric_limits<double>::infinity(), hi = 0.0;

@@ -384,12 +384,13 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
     if (scan && !views[i].scan_seen)
       throw Error((shard_dirs[views[i].shard] / kShardManifestFile).string() + ": scan.views: view " + std::to_string(i) + " is missing");
 
-  // 4. The output: never a shard, nor a folder holding one (--overwrite would delete it).
-  const fs::path target = detail::checked_target(options.output, options.overwrite);
-  const fs::path resolved_target = resolved_folder(target);
+  // 4. The output: never a shard, nor a folder holding one (--overwrite would delete it); then
+  // an existing one only with --overwrite, and only if synthgen wrote it.
+  const fs::path resolved_target = resolved_folder(detail::target_folder(options.output));
   for (const fs::path& dir : shard_dirs)
     if (is_same_or_inside(resolved_folder(dir), resolved_target))
-      throw Error(target.string() + ": the output folder is, or holds, the shard " + dir.string());
+      throw Error(detail::target_folder(options.output).string() + ": the output folder is, or holds, the shard " + dir.string());
+  const fs::path target = detail::checked_target(options.output, options.overwrite);
 
   // 5. The --problems-from list each shard carries, as its shard.json recorded it.
   std::vector<Problem> problems_from;
@@ -469,7 +470,7 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
   summary.scan = scan;
 
   check_interrupted();  // the last safe point: after the rename the dataset is complete
-  detail::move_into_place(tmp, target);
+  detail::move_into_place(tmp, target, options.overwrite);
   guard.release();
   summary.output = target;
   summary.views = static_cast<int>(n_views);

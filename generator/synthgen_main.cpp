@@ -52,7 +52,8 @@ int merge_main(int argc, char** argv) {
                "run of the same command writes, byte for byte (docs/cluster.md).", "synthgen merge"};
   app.get_formatter()->column_width(38);
   app.footer("Refused (exit 1, nothing written): a folder without shard.json, shards of other settings, seeds or shard counts,\n"
-             "a shard given twice, a missing shard. Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted.");
+             "a shard given twice, a missing shard, an output --overwrite may not replace. Exit codes: 0 ok, 1 error, 2 bad usage,\n"
+             "130 / 143 interrupted.");
   std::vector<std::string> shards;
   std::string output;
   synthreg::MergeOptions opt;
@@ -60,7 +61,9 @@ int merge_main(int argc, char** argv) {
   app.add_option("shards", shards, "The N shard folders (any order)")->required();
   app.add_option("-o,--output", output, "Output dataset folder (refused if it exists, unless --overwrite)")->required();
   app.add_option("-j,--threads", opt.threads, "Threads for the overlap pass (0 = all cores); never changes the output")->capture_default_str();
-  app.add_flag("--overwrite", opt.overwrite, "Replace an existing output folder (atomically, once the new one is complete)");
+  app.add_flag("--overwrite", opt.overwrite,
+               "Replace an existing output folder, atomically once the new one is complete: only an empty folder or a dataset or "
+               "shard synthgen wrote, holding nothing but synthgen's files (docs/dataset_format.md)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
   try {
     app.parse(argc, argv);
@@ -97,6 +100,8 @@ int main(int argc, char** argv) {
   app.get_formatter()->column_width(38);
   app.footer("Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted by SIGINT / SIGTERM. An interrupted or failed\n"
              "run leaves no dataset and no temporary folder (the dataset is written into a hidden sibling and renamed at the end).\n"
+             "--overwrite refuses (exit 1, nothing written or deleted) a folder synthgen did not write, or one holding a file it did\n"
+             "not write, and names that file.\n"
              "Many machines: synthgen ... --shard I/N -o shardI, then synthgen merge shard0 ... -o DATASET (docs/cluster.md).");
 
   synthreg::GenerateOptions opt;
@@ -160,7 +165,9 @@ int main(int argc, char** argv) {
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
   app.add_flag("--allow-missing-textures", opt.load.allow_missing_textures,
                "Render a material whose texture is missing with its base colour (warns) instead of failing");
-  app.add_flag("--overwrite", opt.overwrite, "Replace an existing output folder (atomically, once the new one is complete)");
+  app.add_flag("--overwrite", opt.overwrite,
+               "Replace an existing output folder, atomically once the new one is complete: only an empty folder or a dataset or "
+               "shard synthgen wrote, holding nothing but synthgen's files (docs/dataset_format.md)");
   std::string shard_text;
   std::size_t shard_count = 0;
   app.add_option("--shard", shard_text,

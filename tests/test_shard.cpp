@@ -370,6 +370,32 @@ TEST(ShardMerge, RefusesIncompleteDuplicateAndMixedSets) {
   EXPECT_FALSE(fs::exists(out));
   (void)merge({s[2], s[0], s[1]}, out);
   EXPECT_THROW((void)merge({s[2], s[0], s[1]}, out), Error);
+  // --overwrite replaces the dataset a merge wrote, and a shard re-rendered over its folder (a
+  // failed task's re-run); a file synthgen did not write in either is refused, named and kept.
+  MergeOptions again;
+  again.output = out;
+  again.overwrite = true;
+  (void)merge_shards({s[2], s[0], s[1]}, again);
+  test::write_text(out / "notes.txt", "mine");
+  const std::string manifest = read_text(out / "dataset.json");
+  try {
+    (void)merge_shards({s[2], s[0], s[1]}, again);
+    ADD_FAILURE() << "merged over a foreign file";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(cat({(out / "notes.txt").string(), ", which synthgen did not write"})), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_text(out / "notes.txt"), "mine");
+  EXPECT_EQ(read_text(out / "dataset.json"), manifest);
+  GenerateOptions rerun = opt;  // s[1] is shard 1 of 3 (make_shards lists them in reverse)
+  rerun.shard_index = 1;
+  rerun.shard_count = 3;
+  rerun.overwrite = true;
+  const std::string shard_json = read_text(s[1] / kShardManifestFile);
+  generate(rerun, s[1]);
+  EXPECT_EQ(read_text(s[1] / kShardManifestFile), shard_json);
+  test::write_text(s[1] / "notes.txt", "mine");
+  EXPECT_THROW(generate(rerun, s[1]), Error);
+  EXPECT_EQ(read_text(s[1] / "notes.txt"), "mine");
 }
 
 TEST(ShardOption, ParsesExplicitAndEnvironment) {

@@ -157,20 +157,56 @@ TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
     EXPECT_EQ(r.code, 1) << r.out;
     EXPECT_NE(r.out.find("synthgen: error:"), std::string::npos);
   }
-  // An existing output is refused without --overwrite and replaced with it.
-  fs::create_directories(dir / "exists");
-  std::ofstream(dir / "exists" / "keep.txt") << "x";
-  RunResult r = run("--views 2 --width 64 --height 48 -q -o " + (dir / "exists").string(), dir.path());
-  EXPECT_EQ(r.code, 1);
-  EXPECT_TRUE(fs::exists(dir / "exists" / "keep.txt"));
-  r = run("--views 2 --width 64 --height 48 -q --overwrite -o " + (dir / "exists").string(), dir.path());
-  EXPECT_EQ(r.code, 0) << r.out;
-  EXPECT_FALSE(fs::exists(dir / "exists" / "keep.txt"));
-  EXPECT_TRUE(fs::exists(dir / "exists" / "dataset.json"));
   // No temporary folders left beside the outputs.
   for (const auto& e : fs::directory_iterator(dir.path()))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
   (void)only_logs;
+}
+
+// An existing output is refused without --overwrite; with it, only an empty folder or a dataset
+// synthgen wrote that holds nothing else is replaced. Anything else is refused (exit 1) naming a
+// file it would have destroyed, and nothing is written or deleted.
+TEST(Synthgen, OverwriteReplacesOnlyAFolderSynthgenWrote) {
+  test::TempDir dir("sg_overwrite");
+  const std::string tiny = "--width 32 --height 24 -q ";
+  const fs::path thesis = dir / "precious", ds = dir / "ds";
+  fs::create_directories(thesis);
+  std::ofstream(thesis / "thesis.tex") << "years of work";
+  RunResult r = run("--views 2 " + tiny + "-o " + thesis.string(), dir.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find(thesis.string() + ": exists (use --overwrite to replace it)"), std::string::npos) << r.out;
+  r = run("--views 2 " + tiny + "--overwrite -o " + thesis.string(), dir.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("synthgen: error: " + thesis.string() + ": --overwrite refuses to replace a folder synthgen did not write (it holds " +
+                       (thesis / "thesis.tex").string() + ")"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(read_text(thesis / "thesis.tex"), "years of work");
+  EXPECT_EQ(files_under(thesis), std::vector<fs::path>{"thesis.tex"});
+  // An empty folder is accepted; a dataset synthgen wrote is replaced as a whole (3 views, then 2:
+  // view 2's files are gone).
+  fs::create_directories(ds);
+  ASSERT_EQ(run("--views 3 " + tiny + "--overwrite -o " + ds.string(), dir.path()).code, 0);
+  EXPECT_TRUE(fs::exists(ds / "rgb" / "000002.png"));
+  r = run("--views 2 " + tiny + "--overwrite -o " + ds.string(), dir.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(ds / "rgb" / "000002.png"));
+  EXPECT_EQ(nlohmann::json::parse(read_text(ds / "dataset.json"))["views"].size(), 2u);
+  // A note put into the dataset is not synthgen's: refused, named, kept; the dataset unchanged.
+  std::ofstream(ds / "gt" / "notes.txt") << "mine";
+  const std::vector<fs::path> before = files_under(ds);
+  const std::string manifest = read_text(ds / "dataset.json");
+  r = run("--views 3 " + tiny + "--overwrite -o " + ds.string(), dir.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find(ds.string() + ": --overwrite refuses to replace it: it holds " + (ds / "gt" / "notes.txt").string() +
+                       ", which synthgen did not write"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(read_text(ds / "gt" / "notes.txt"), "mine");
+  EXPECT_EQ(files_under(ds), before);
+  EXPECT_EQ(read_text(ds / "dataset.json"), manifest);
+  for (const auto& e : fs::directory_iterator(dir.path()))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
 }
 
 TEST(Synthgen, ProblemsFromAFileAreReusedExactly) {
