@@ -28,6 +28,7 @@
 #include "synthreg/file_write.hpp"
 #include "synthreg/image_io.hpp"
 #include "synthreg/interrupt.hpp"
+#include "synthreg/output_folder.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/problems_io.hpp"
@@ -163,10 +164,9 @@ struct RunOptions {
 
 /// Writes one method's folder into a temporary sibling and renames it into place. An
 /// interruption or a write error while writing removes the temporary folder and leaves any
-/// previous folder as it was.
+/// previous folder as it was; so does a previous folder check_output_folder refuses to replace
+/// (checked before the run too, and again here: a run can take hours).
 void write_method_folder(const fs::path& final_dir, const std::function<void(const fs::path&)>& write, bool overwrite) {
-  if (fs::exists(final_dir) && !overwrite)
-    throw Error(final_dir.string() + ": exists (use --overwrite to replace it)");
   fs::create_directories(final_dir.parent_path().empty() ? fs::path(".") : final_dir.parent_path());
   const fs::path tmp = final_dir.parent_path() / ("." + final_dir.filename().string() + ".tmp-" + std::to_string(::getpid()));
   fs::remove_all(tmp);
@@ -174,6 +174,7 @@ void write_method_folder(const fs::path& final_dir, const std::function<void(con
   try {
     write(tmp);
     check_interrupted();  // the last safe point: after the rename the folder is complete
+    check_output_folder(final_dir, OutputFolder::method, overwrite);
   } catch (...) {
     std::error_code ec;
     fs::remove_all(tmp, ec);
@@ -338,7 +339,8 @@ int main(int argc, char** argv) {
   app.add_flag("--refine-depth", opt.refine_depth,
                "Also refine every view's depth (Algorithm 4, IKCP methods only) and write depth/NNNNNN.png");
   app.add_flag("--overwrite", opt.overwrite,
-               "Replace existing results/<method>/ folders (atomically) and discard an interrupted run's journal (<output>/.partial/<method>/)");
+               "Replace existing results/<method>/ folders (atomically) and discard an interrupted run's journal (<output>/.partial/<method>/): "
+               "only empty folders or ones regrun wrote, holding nothing but regrun's files (docs/regrun.md)");
   app.add_flag("--resume", opt.resume,
                "Continue an interrupted run from <output>/.partial/: finished problems are not run again, methods already complete are "
                "kept; refused if the methods' parameters or the dataset differ");
@@ -509,7 +511,8 @@ int main(int argc, char** argv) {
         if (has_journal && !opt.overwrite)
           throw Error(journal.string() + ": holds an interrupted run of " + m + " (" + std::to_string(journal_records(journal)) +
                       " problems done): continue it with --resume, or discard it with --overwrite");
-        if (has_final && !opt.overwrite) throw Error(final_dir.string() + ": exists (use --overwrite to replace it)");
+        if (has_journal) check_output_folder(journal, OutputFolder::journal, true);
+        check_output_folder(final_dir, OutputFolder::method, opt.overwrite);
         plans.push_back(Plan::fresh);
       } else if (has_journal) {
         const nlohmann::json recorded = journal_key(journal);
@@ -519,6 +522,7 @@ int main(int argc, char** argv) {
           throw Error("--resume: " + journal.string() + " is an interrupted run with other settings (differing: " +
                       differences(recorded, keys[mi]) +
                       "); the methods' parameters and the dataset must be those of the interrupted run (--overwrite discards it)");
+        check_output_folder(final_dir, OutputFolder::method, true);  // an older complete folder: replaced at the end
         plans.push_back(Plan::resume);
       } else if (has_final) {
         nlohmann::json done;
@@ -578,7 +582,10 @@ int main(int argc, char** argv) {
         continue;
       }
       // The journal: a fresh run starts a new one (an old one is only here with --overwrite).
-      if (plans[mi] == Plan::fresh) fs::remove_all(journal);
+      if (plans[mi] == Plan::fresh) {
+        check_output_folder(journal, OutputFolder::journal, opt.overwrite);
+        fs::remove_all(journal);
+      }
       fs::create_directories(journal);
       if (plans[mi] == Plan::fresh) {
         try {

@@ -249,6 +249,39 @@ TEST(Regrun, BadInputGivesStatusesOrErrors) {
   const RunResult again = regrun(broken.string() + " --methods ikcp_k10 -q -o " + (dir / "res").string(), dir.path());
   EXPECT_EQ(again.code, 1);
   EXPECT_NE(again.out.find("--overwrite"), std::string::npos);
+  // --overwrite replaces a method folder regrun wrote (ikcp_k10) and accepts an empty one
+  // (icp_p2p). A file regrun did not write in a method folder, or a journal folder it did not
+  // write, is refused before anything runs: exit 1 naming the file, nothing written or deleted.
+  const fs::path res = dir / "res";
+  const std::string cheap = broken.string() + " --methods ikcp_k10,icp_p2p --param ikcp_k10.voxel_size=0.05 --param ikcp_k10.max_iterations=3 "
+                                              "--param icp_p2p.max_iterations=3 -q --overwrite -o " + res.string();
+  fs::create_directories(res / "icp_p2p");
+  RunResult over = regrun(cheap, dir.path());
+  ASSERT_EQ(over.code, 0) << over.out;
+  EXPECT_EQ(read_estimates_csv(res / "icp_p2p" / "estimates.csv").rows.size(), problems.size());
+  EXPECT_EQ(nlohmann::json::parse(read_text(res / "ikcp_k10" / "method.json"))["parameters"]["max_iterations"], 3);
+  std::ofstream(res / "ikcp_k10" / "notes.txt") << "mine";
+  const std::string kept = read_text(res / "icp_p2p" / "estimates.csv");
+  over = regrun(cheap, dir.path());
+  EXPECT_EQ(over.code, 1) << over.out;
+  EXPECT_NE(over.out.find("regrun: error: " + (res / "ikcp_k10").string() + ": --overwrite refuses to replace it: it holds " +
+                          (res / "ikcp_k10" / "notes.txt").string() + ", which regrun did not write"),
+            std::string::npos)
+      << over.out;
+  EXPECT_EQ(read_text(res / "ikcp_k10" / "notes.txt"), "mine");
+  EXPECT_EQ(read_text(res / "icp_p2p" / "estimates.csv"), kept);
+  EXPECT_FALSE(fs::exists(res / ".partial"));
+  fs::remove(res / "ikcp_k10" / "notes.txt");
+  fs::create_directories(res / ".partial" / "icp_p2p");
+  std::ofstream(res / ".partial" / "icp_p2p" / "mine.txt") << "mine";
+  over = regrun(cheap, dir.path());
+  EXPECT_EQ(over.code, 1) << over.out;
+  EXPECT_NE(over.out.find((res / ".partial" / "icp_p2p").string() + ": --overwrite refuses to replace a folder regrun did not write (it holds " +
+                          (res / ".partial" / "icp_p2p" / "mine.txt").string() + ")"),
+            std::string::npos)
+      << over.out;
+  EXPECT_EQ(read_text(res / ".partial" / "icp_p2p" / "mine.txt"), "mine");
+  EXPECT_EQ(read_text(res / "icp_p2p" / "estimates.csv"), kept);
   // --help names every option.
   const RunResult help = regrun("--help", dir.path());
   EXPECT_EQ(help.code, 0);
