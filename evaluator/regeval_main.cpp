@@ -21,14 +21,17 @@ int merge_main(int argc, char** argv) {
                "regrun writes it (rows in problem order; byte-identical but for runtime_s). Then score it: regeval RESULTS.", "regeval merge"};
   app.get_formatter()->column_width(40);
   app.footer("Refused (exit 1, nothing written): a folder without shard results, shards of other settings or shard counts, a\n"
-             "shard given twice, a missing shard. Exit codes: 0 ok, 1 error, 2 bad usage, 130 / 143 interrupted.");
+             "shard given twice, a missing shard, a method folder --overwrite may not replace. Exit codes: 0 ok, 1 error, 2 bad\n"
+             "usage, 130 / 143 interrupted.");
   std::vector<std::string> shards;
   std::string output;
   synthreg::eval::MergeResultsOptions opt;
   bool quiet = false;
   app.add_option("shards", shards, "The N shard results folders (any order)")->required();
   app.add_option("-o,--output", output, "Merged results folder (<output>/<method>/)")->required();
-  app.add_flag("--overwrite", opt.overwrite, "Replace existing method folders in the output");
+  app.add_flag("--overwrite", opt.overwrite,
+               "Replace existing method folders in the output: only empty folders or ones regrun (or a merge) wrote, holding "
+               "nothing but regrun's files (docs/regrun.md)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
   try {
     app.parse(argc, argv);

@@ -13,6 +13,7 @@
 #include "synthreg/error.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/interrupt.hpp"
+#include "synthreg/output_folder.hpp"
 #include "synthreg/shard.hpp"
 
 namespace synthreg::eval {
@@ -298,12 +299,10 @@ std::vector<std::string> merge_shard_results(const std::vector<fs::path>& shards
     merged[mi]["method.json"] = meta.dump(2) + "\n";  // as regrun writes it
   }
 
+  for (std::size_t mi = 0; mi < methods.size(); ++mi) check_output_folder(out / methods[mi], OutputFolder::method, options.overwrite);
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec) throw Error(out.string() + ": cannot create folder: " + ec.message());
-  for (std::size_t mi = 0; mi < methods.size(); ++mi)
-    if (fs::exists(out / methods[mi], ec) && !options.overwrite)
-      throw Error((out / methods[mi]).string() + ": exists (use --overwrite to replace it)");
   StagedFolders staged;
   for (std::size_t mi = 0; mi < methods.size(); ++mi) staged.stage(out / methods[mi], merged[mi]);
   check_interrupted();  // the last safe point: after the renames the folders are complete

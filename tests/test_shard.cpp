@@ -594,7 +594,7 @@ TEST(ShardedRegrun, MergedShardsEqualTheUnshardedRunAndScoreTheSame) {
   // 15. A rename that fails part-way (icp_p2p's old folder cannot be set aside): icp_p2l, already
   // renamed, is put back; nothing else changes and no temporary folder is left.
   const fs::path merged = dir / "merged";
-  test::write_text(merged / "icp_p2l" / "marker.txt", "the previous folder");
+  test::write_text(merged / "icp_p2l" / "estimates.csv", "the previous folder");
   const fs::path blocker = merged / cat({".icp_p2p.old-", std::to_string(::getpid())});
   fs::create_directories(blocker / "full");
   eval::MergeResultsOptions o;
@@ -606,13 +606,25 @@ TEST(ShardedRegrun, MergedShardsEqualTheUnshardedRunAndScoreTheSame) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("cannot set the existing folder aside"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(read_text(merged / "icp_p2l" / "marker.txt"), "the previous folder");
+  EXPECT_EQ(read_text(merged / "icp_p2l" / "estimates.csv"), "the previous folder");
   EXPECT_TRUE(fs::exists(merged / "icp_p2p" / "method.json"));
   fs::remove_all(blocker);
   for (const auto& e : fs::directory_iterator(merged))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "temporary folder left: " << e.path();
+  // A file regrun did not write in a method folder: --overwrite refuses (naming it) and nothing changes.
+  test::write_text(merged / "icp_p2p" / "notes.txt", "mine");
+  try {
+    (void)eval::merge_shard_results(shards, o);
+    ADD_FAILURE() << "merged over a foreign file";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(cat({(merged / "icp_p2p" / "notes.txt").string(), ", which regrun did not write"})), std::string::npos)
+        << e.what();
+  }
+  EXPECT_EQ(read_text(merged / "icp_p2l" / "estimates.csv"), "the previous folder");
+  EXPECT_EQ(read_text(merged / "icp_p2p" / "notes.txt"), "mine");
+  fs::remove(merged / "icp_p2p" / "notes.txt");
   (void)eval::merge_shard_results(shards, o);  // unblocked: the new folders replace the old ones
-  EXPECT_FALSE(fs::exists(merged / "icp_p2l" / "marker.txt"));
+  EXPECT_NE(read_text(merged / "icp_p2l" / "estimates.csv"), "the previous folder");
   // --multiview needs every problem: bad usage with --shard.
   r = run("", kRegrun, cat({args, " --multiview --shard 0/2 -o ", (dir / "mv").string()}), dir.path());
   EXPECT_EQ(r.code, 2) << r.out;
