@@ -59,7 +59,7 @@ echo "dataset: 20 views at ${W}x${H}, $(grep -vc '^#' "$work/ds/problems.csv") l
 best=""
 for run in 1 2 3; do
   start=$(date +%s.%N)
-  "$REGEVAL" "$work/results" -q "$@"
+  "$REGEVAL" "$work/results" -q --overwrite "$@"
   end=$(date +%s.%N)
   t=$(echo "$end - $start" | bc -l)
   printf 'run %d: %.3f s\n' "$run" "$t"

@@ -23,5 +23,5 @@ measure views200 "$BUILD/generator/synthgen" "$BUILD/scenes/room.gltf" --views 2
   --protocol fontana --min-overlap 0.1 --perturbations 2 --seed 7 -o "$WORK/ds200" --overwrite
 rm -rf "$WORK/res200"
 /usr/bin/python3 "$here/scale_results.py" "$WORK/ds200" "$WORK/res200/perturbed_gt"
-measure regeval200 "$BUILD/evaluator/regeval" "$WORK/res200" --dataset "$WORK/ds200" -q -o "$WORK/rep200"
+measure regeval200 "$BUILD/evaluator/regeval" "$WORK/res200" --dataset "$WORK/ds200" -q --overwrite -o "$WORK/rep200"
 du -sh "$WORK/ds200" "$WORK/rep200"

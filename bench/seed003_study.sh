@@ -55,5 +55,5 @@ for scene in "${scenes[@]}"; do
     results+=("$res")
   done
 done
-"$BUILD/evaluator/regeval" "${results[@]}" -q -o "$WORK/report"
+"$BUILD/evaluator/regeval" "${results[@]}" -q --overwrite -o "$WORK/report"
 echo "summary: $WORK/report/summary.md"

@@ -8,6 +8,7 @@
 #include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/interrupt.hpp"
+#include "synthreg/output_folder.hpp"
 #include "synthreg/eval/evaluate.hpp"
 #include "synthreg/eval/report.hpp"
 #include "synthreg/eval/results_merge.hpp"
@@ -73,19 +74,21 @@ int main(int argc, char** argv) {
   app.get_formatter()->column_width(40);
   app.footer("Exit codes: 0 ok, 1 error (e.g. a report file that cannot be written: disk full), 2 bad usage,\n"
              "130 / 143 interrupted by SIGINT / SIGTERM. The report folder is written into a hidden sibling and renamed at the\n"
-             "end: an interrupted or failed run leaves the previous report (if any) and no temporary folder.");
+             "end: an interrupted or failed run leaves the previous report (if any) and no temporary folder. An existing report\n"
+             "folder (also the default <results>/report of an earlier run) is replaced only with --overwrite, and only if it is\n"
+             "empty or a report regeval wrote, holding nothing but regeval's files; else exit 1 naming the file, nothing changed.");
 
   synthreg::eval::EvalOptions opt;
   synthreg::eval::SummaryOptions sopt;
   std::vector<std::string> results;
   std::string output, alignment = "umeyama", failed_as = "nan";
-  bool quiet = false, no_report = false;
+  bool quiet = false, no_report = false, overwrite = false;
   app.add_option("results", results,
                  "Results folder holding one sub-folder per method; several (e.g. one per dataset) are scored as one, a column per dataset")
       ->required();
   app.add_option("--dataset", opt.dataset, "Dataset folder (default: each method's method.json names it)");
   app.add_option("--method", opt.methods, "Score only these method folders (repeatable; a missing one is reported)");
-  app.add_option("-o,--output", output, "Report folder (default: <results>/report), written atomically");
+  app.add_option("-o,--output", output, "Report folder (default: <results>/report), written atomically; refused if it exists, unless --overwrite");
   app.add_option("--success-rte", opt.success_rte_m, "Success: rte_m below this, metres (strict)")->capture_default_str();
   app.add_option("--success-rre", opt.success_rre_deg, "Success: rre_deg below this, degrees (strict)")->capture_default_str();
   app.add_option("--recall-rmse", opt.recall_rmse_m, "Registration recall: exact RMSE below this, metres")->capture_default_str();
@@ -113,6 +116,9 @@ int main(int argc, char** argv) {
   app.add_option("--overlap-bin", sopt.overlap_bin, "Width of the overlap groups")->capture_default_str();
   app.add_option("--rotation-bin", sopt.rotation_bin, "Width of the initial-rotation groups, degrees")->capture_default_str();
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
+  app.add_flag("--overwrite", overwrite,
+               "Replace an existing report folder (atomically, once the new one is complete): only an empty folder or a report regeval "
+               "wrote, holding nothing but regeval's files (docs/evaluation.md)");
   app.add_flag("--no-report", no_report, "Do not write the report folder (stdout summary only)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
 
@@ -139,13 +145,15 @@ int main(int argc, char** argv) {
   opt.failed_as_initial = failed_as == "initial";
 
   try {
+    // An existing report is refused before anything is scored (and checked again when it is replaced).
+    const std::filesystem::path out = output.empty() ? std::filesystem::path(results.front()) / "report" : std::filesystem::path(output);
+    if (!no_report) synthreg::check_output_folder(out, synthreg::OutputFolder::report, overwrite);
     std::vector<std::filesystem::path> folders(results.begin(), results.end());
     const synthreg::eval::Evaluation ev = synthreg::eval::evaluate_folders(opt, folders);
     synthreg::check_interrupted();
     const std::vector<synthreg::eval::GroupSummary> summaries = synthreg::eval::summarise(ev, sopt);
     synthreg::check_interrupted();
-    const std::filesystem::path out = output.empty() ? std::filesystem::path(results.front()) / "report" : std::filesystem::path(output);
-    if (!no_report) synthreg::eval::write_report(ev, summaries, out);
+    if (!no_report) synthreg::eval::write_report(ev, summaries, out, overwrite);
     if (!quiet) {
       for (const auto& i : ev.issues) std::fprintf(stderr, "regeval: warning: %s: %s: %s\n", i.method.c_str(), i.file.c_str(), i.message.c_str());
       std::fputs(synthreg::eval::summary_markdown(ev, summaries).c_str(), stdout);

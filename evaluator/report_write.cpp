@@ -4,6 +4,7 @@
 #include "synthreg/eval/report.hpp"
 #include "synthreg/file_write.hpp"
 #include "synthreg/interrupt.hpp"
+#include "synthreg/output_folder.hpp"
 
 namespace synthreg::eval {
 
@@ -18,7 +19,7 @@ void write_file(const fs::path& path, const std::string& text) {
 }
 }  // namespace
 
-void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summaries, const fs::path& dir) {
+void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summaries, const fs::path& dir, bool overwrite) {
   const fs::path parent = dir.parent_path().empty() ? fs::path(".") : dir.parent_path();
   const std::string tag = "." + dir.filename().string() + ".tmp-" + std::to_string(::getpid());
   const fs::path tmp = parent / tag;
@@ -35,6 +36,7 @@ void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summari
     if (!ev.recon.empty()) write_file(tmp / "recon.csv", recon_csv(ev));
     if (!ev.depth.empty()) write_file(tmp / "depth.csv", depth_csv(ev));
     check_interrupted();  // the last safe point: after the renames the report is complete
+    check_output_folder(dir, OutputFolder::report, overwrite);
     const fs::path old = parent / ("." + dir.filename().string() + ".old-" + std::to_string(::getpid()));
     if (fs::exists(dir)) fs::rename(dir, old);
     fs::rename(tmp, dir);

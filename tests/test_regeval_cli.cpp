@@ -190,7 +190,14 @@ TEST_F(RegevalCli, ExactTruthScoresZeroAndTheInitialGuessScoresTheMisalignment) 
 
   // --3dmatch-compat: the exact truth has p = 0 and is recalled; the approximation never exceeds
   // the exact RMSE by much (it drops the lever-arm factor 2 of the rotation part).
-  ASSERT_EQ(regeval(results.string() + " --3dmatch-compat", work.path()).code, 0);
+  // Run again: the default report folder (results/report) exists, so --overwrite is needed.
+  const std::string md_before = read_text(results / "report" / "summary.md");
+  const RunResult again = regeval(results.string() + " --3dmatch-compat", work.path());
+  EXPECT_EQ(again.code, 1) << again.out;
+  EXPECT_NE(again.out.find("regeval: error: " + (results / "report").string() + ": exists (use --overwrite to replace it)"), std::string::npos)
+      << again.out;
+  EXPECT_EQ(read_text(results / "report" / "summary.md"), md_before);
+  ASSERT_EQ(regeval(results.string() + " --3dmatch-compat --overwrite", work.path()).code, 0);
   for (const CsvRow& row : read_csv(results / "report" / "per_problem.csv")) {
     const double approx = num(row, "rmse_3dmatch_approx");
     if (row.at("method") == "exact") {
@@ -347,7 +354,7 @@ TEST_F(RegevalCli, ReadsThreeDMatchLogFontanaResultsTrajectoriesAndDepth) {
 
   // --depth-overlap: the same frames scored only where another view sees them; gt_pixels is the
   // count of seen_by_other_views (the mask itself is checked analytically in test_eval_metrics).
-  const RunResult o = regeval(results.string() + " --depth-overlap", work.path());
+  const RunResult o = regeval(results.string() + " --depth-overlap --overwrite", work.path());
   ASSERT_EQ(o.code, 0) << o.out;
   EXPECT_EQ(summary(results)["options"]["depth_pixels"], "seen_by_another_view");
   EXPECT_NE(o.out.find("pixels another view sees"), std::string::npos) << o.out;
@@ -473,7 +480,7 @@ TEST_F(RegevalCli, ResultsForADifferentDatasetAreRefused) {
   const fs::path copy = work / "elsewhere";
   fs::create_directories(copy);
   fs::copy_file(ds() / "dataset.json", copy / "dataset.json");
-  r = regeval(results.string() + " --method exact --dataset " + copy.string(), work.path());
+  r = regeval(results.string() + " --method exact --overwrite --dataset " + copy.string(), work.path());
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_NE(r.out.find("results for a different dataset"), std::string::npos) << r.out;
 }
@@ -541,6 +548,33 @@ TEST_F(RegevalCli, SeveralResultsFoldersGiveAColumnPerDataset) {
   EXPECT_NE(md.find("| exact | 100.0 | 100.0 |"), std::string::npos) << md;
   EXPECT_NE(md.find("| initial | "), std::string::npos) << md;
   EXPECT_NE(md.find(" | – |"), std::string::npos) << md;  // initial has no ds_copy cell
+
+  // An existing -o folder: refused without --overwrite; with it, a report regeval wrote is
+  // replaced and an empty folder accepted, but a file regeval did not write is refused (exit 1,
+  // named, kept) and the report stays as it was.
+  test::write_text(report / "summary.md", "stale");
+  const std::string both = a.string() + " " + b.string() + " -q -o ";
+  r = regeval(both + report.string(), work.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find(report.string() + ": exists (use --overwrite to replace it)"), std::string::npos) << r.out;
+  EXPECT_EQ(read_text(report / "summary.md"), "stale");
+  r = regeval(both + report.string() + " --overwrite", work.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read_text(report / "summary.md"), md);
+  test::write_text(report / "notes.txt", "mine");
+  r = regeval(both + report.string() + " --overwrite", work.path());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("regeval: error: " + report.string() + ": --overwrite refuses to replace it: it holds " + (report / "notes.txt").string() +
+                       ", which regeval did not write"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(read_text(report / "notes.txt"), "mine");
+  EXPECT_EQ(read_text(report / "summary.md"), md);
+  const fs::path empty = work / "empty";
+  fs::create_directories(empty);
+  r = regeval(both + empty.string() + " --overwrite", work.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(read_text(empty / "summary.md"), md);
 
   // Refusals, nothing written.
   fs::remove_all(report);

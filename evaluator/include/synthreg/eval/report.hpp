@@ -25,7 +25,10 @@ namespace synthreg::eval {
 [[nodiscard]] std::string report_html(const Evaluation& ev, const std::vector<GroupSummary>& summaries);
 
 /// Writes every report file into `dir` atomically: into a temporary sibling folder first,
-/// renamed over `dir` at the end (an existing report is replaced only once the new one is complete).
-void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summaries, const std::filesystem::path& dir);
+/// renamed over `dir` at the end. An existing `dir` is replaced only with `overwrite`, only once
+/// the new report is complete, and only if it is empty or a report regeval wrote
+/// (check_output_folder, OutputFolder::report); otherwise synthreg::Error and nothing changes.
+void write_report(const Evaluation& ev, const std::vector<GroupSummary>& summaries, const std::filesystem::path& dir,
+                  bool overwrite = false);
 
 }  // namespace synthreg::eval
