@@ -46,7 +46,11 @@ inline constexpr ViewFileKind kViewFiles[] = {
     {"rgb", "rgb", ".png"},          {"depth", "depth", ".png"},         {"gt_depth", "gt/depth", ".exr"},
     {"gt_range", "gt/range", ".exr"}, {"gt_normal", "gt/normal", ".exr"}, {"gt_instance", "gt/instance", ".png"},
     {"cloud", "cloud", ".ply"},      {"scan", "scan", ".ply"},           {"exact_points", "exact", ".f32"},  // exact: kShardExactFolder
-    {"undistorted_rgb", "undistorted/rgb", ".png"}, {"undistorted_depth", "undistorted/depth", ".png"}};  // --undistort
+    {"undistorted_rgb", "undistorted/rgb", ".png"}, {"undistorted_depth", "undistorted/depth", ".png"},  // --undistort
+    {"gt_color", "gt/color", ".exr"},  {"raw", "raw", ".png"}};  // a colour camera other than ideal; --color-raw
+
+/// The view files a dataset has only when made with them, each in every view entry or in none.
+inline constexpr const char* kOptionalViewFiles[] = {"undistorted_rgb", "undistorted_depth", "gt_color", "raw"};
 
 /// View i's file of kind `key`, relative to the dataset (or shard) folder, e.g. "gt/depth/000007.exr".
 inline std::string view_file(std::string_view key, std::size_t i) {
@@ -84,8 +88,9 @@ fs::path target_folder(const fs::path& output);
 /// check_output_folder) or its parent does not.
 fs::path checked_target(const fs::path& output, bool overwrite);
 
-/// The image folders of a dataset, created under `dir` (with undistorted/rgb and undistorted/depth for --undistort).
-void create_image_folders(const fs::path& dir, bool undistorted);
+/// The image folders of a dataset, created under `dir`, and the folders of the optional view
+/// files `optional` (kOptionalViewFiles keys).
+void create_image_folders(const fs::path& dir, const std::vector<std::string>& optional);
 
 /// What the last stage of an image dataset needs: every view's pose and exact depth.
 struct ImageDatasetParts {

@@ -3,6 +3,8 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <optional>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -89,6 +91,7 @@ void write_text(const fs::path& path, const std::string& text) {
 }
 
 struct ViewStats {
+  std::optional<ColorExposure> color_exposure;  // a colour camera other than ideal
   double valid_fraction = 0.0;
   double gt_valid_fraction = 0.0;
   double depth_min = 0.0, depth_max = 0.0;
@@ -115,13 +118,23 @@ ViewStats view_stats(const CapturedView& v) {
   s.depth_min = valid ? lo : 0.0;
   s.depth_max = hi;
   s.points = valid;
+  if (!v.exact_color.empty()) s.color_exposure = v.color_camera.exposure;
   return s;
+}
+
+// The optional view files (kOptionalViewFiles) a run writes.
+std::vector<std::string> optional_view_files(const GenerateOptions& opt) {
+  std::vector<std::string> keys;
+  if (opt.undistort) keys.insert(keys.end(), {"undistorted_rgb", "undistorted_depth"});
+  if (opt.color_camera != "ideal") keys.emplace_back("gt_color");
+  if (opt.color_raw) keys.emplace_back("raw");
+  return keys;
 }
 
 // One view's image and cloud files. Pure function of the view: safe to run views in parallel.
 // `undistort` (--undistort) adds the view's rectified colour and depth.
 void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntrinsics& k, const CapturedView& v,
-                      const UndistortMap* undistort) {
+                      const UndistortMap* undistort, bool color_raw) {
   check_interrupted();
   const int w = k.width, h = k.height;
   const std::size_t n = k.pixel_count();
@@ -150,6 +163,13 @@ void write_view_files(const fs::path& dir, std::size_t index, const PinholeIntri
     for (int c = 0; c < 3; ++c) normals[3 * i + static_cast<std::size_t>(c)] = v.exact.normal[i][c];
   write_exr(dir / view_file("gt_normal", index), w, h, {"R", "G", "B"}, normals);
   write_png_u16(dir / view_file("gt_instance", index), w, h, 1, v.exact.instance);
+  if (!v.exact_color.empty()) {
+    std::vector<float> linear(3 * n);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) linear[3 * i + static_cast<std::size_t>(c)] = v.exact_color[i][c];
+    write_exr(dir / view_file("gt_color", index), w, h, {"R", "G", "B"}, linear);
+  }
+  if (color_raw) write_png_u16(dir / view_file("raw", index), w, h, v.color_camera.raw_channels, v.color_camera.raw);
   write_ply(dir / view_file("cloud", index), measurement_cloud(k, v));
 }
 
@@ -230,7 +250,8 @@ CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, co
 }
 
 void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
-                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& v) {
+                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& v,
+                  const ColorCamera* camera) {
   v.T_world_camera = T_world_camera;
   caster.render(k, T_world_camera, render, v.exact);
   const SensorContext context{caster, k, T_world_camera, seed, view, render};
@@ -238,6 +259,14 @@ void capture_view(const RayCaster& caster, const SensorModel& sensor, const Pinh
   if (v.measured.depth.size() != v.exact.size() || v.measured.valid.size() != v.exact.size() ||
       v.measured.color.size() != v.exact.size())
     throw Error("sensor '" + sensor.name() + "' returned buffers of the wrong size");
+  v.exact_color.clear();
+  v.color_camera = ColorImage{};
+  if (!camera || camera->is_ideal()) return;
+  // With the caster's thread count, as the sensor models run.
+  tbb::task_arena arena(caster.threads() > 0 ? caster.threads() : int{tbb::task_arena::automatic});
+  arena.execute([&] { v.color_camera = camera->capture(v.measured.color, k, seed, view); });
+  v.exact_color = std::move(v.measured.color);
+  v.measured.color = std::move(v.color_camera.color);
 }
 
 PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) {
@@ -513,11 +542,11 @@ fs::path checked_target(const fs::path& output_folder, bool overwrite) {
   return target;
 }
 
-void create_image_folders(const fs::path& dir, bool undistorted) {
+void create_image_folders(const fs::path& dir, const std::vector<std::string>& optional) {
   std::error_code ec;
-  std::vector<const char*> folders = {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"};
-  if (undistorted) folders.insert(folders.end(), {"undistorted/rgb", "undistorted/depth"});
-  for (const char* sub : folders) {
+  std::vector<std::string> folders = {"rgb", "depth", "gt/depth", "gt/range", "gt/normal", "gt/instance", "cloud"};
+  for (const std::string& key : optional) folders.push_back(fs::path(view_file(key, 0)).parent_path().generic_string());
+  for (const std::string& sub : folders) {
     fs::create_directories(dir / sub, ec);
     if (ec) throw Error((dir / sub).string() + ": cannot create folder: " + ec.message());
   }
@@ -738,6 +767,8 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, co
   manifest["intrinsics"] = intrinsics_to_json(opt.intrinsics);
   // A distorted camera is format 2: a reader of v1 would take its images for a pinhole's.
   if (!opt.intrinsics.distortion.is_none()) manifest["format_version"] = 2;
+  if (opt.color_camera != "ideal")
+    manifest["color_camera"] = {{"model", opt.color_camera}, {"parameters", ColorCamera(opt.color_camera, opt.color_params).parameters()}};
   if (opt.undistort)
     manifest["undistorted"] = {{"intrinsics", intrinsics_to_json(PinholeIntrinsics{opt.intrinsics.width, opt.intrinsics.height,
                                                                                      opt.intrinsics.fx, opt.intrinsics.fy,
@@ -763,7 +794,8 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, co
   return manifest;
 }
 
-nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, const ViewStats& s, bool undistorted) {
+nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, const ViewStats& s,
+                                const std::vector<std::string>& optional_files) {
   std::vector<double> pose;
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) pose.push_back(T_world_camera(r, c));
@@ -782,9 +814,14 @@ nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, cons
           {"depth_max", s.depth_max},
           {"points", s.points},
           {"depth_png_unrepresentable", s.png_unrepresentable}};
-  if (undistorted) {
-    entry["undistorted_rgb"] = view_file("undistorted_rgb", i);
-    entry["undistorted_depth"] = view_file("undistorted_depth", i);
+  for (const std::string& key : optional_files) entry[key] = view_file(key, i);
+  if (s.color_exposure) {
+    const ColorExposure& e = *s.color_exposure;
+    entry["color_camera"] = {{"exposure_s", e.exposure_s},
+                             {"analog_gain", e.analog_gain},
+                             {"wb_gains", e.wb_gains},
+                             {"wb_gains_true", e.wb_gains_true},
+                             {"mean_green_dn", e.mean_green_dn}};
   }
   return entry;
 }
@@ -804,6 +841,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   opt.intrinsics.validate("intrinsics");
   if (opt.undistort && opt.intrinsics.distortion.is_none())
     throw Error("--undistort needs a camera with distortion (--distortion, --fisheye or a preset that has it)");
+  const ColorCamera color_camera(opt.color_camera, opt.color_params);  // bad parameters fail before any work
+  if (opt.color_raw && color_camera.is_ideal()) throw Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
   opt.problems.validate();
   // A given problem list is read first: a broken one fails before any rendering. Its bytes are
   // read once; a shard carries those bytes (not a later re-read of a file that may have changed).
@@ -861,7 +900,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   std::error_code ec;
   fs::remove_all(tmp, ec);
   FolderGuard guard(tmp);
-  detail::create_image_folders(tmp, opt.undistort);
+  detail::create_image_folders(tmp, optional_view_files(opt));
 
   // 3. Views in chunks: each view renders with all threads over its tiles, then a chunk's
   // files are encoded in parallel. Only exact depth is kept for the overlap pass.
@@ -878,13 +917,14 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     for (std::size_t j = first; j < last; ++j) {
       check_interrupted();
       capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[mine[j]], opt.render, opt.seed,
-                   static_cast<std::uint32_t>(mine[j]), chunk_views[j - first]);
+                   static_cast<std::uint32_t>(mine[j]), chunk_views[j - first], &color_camera);
     }
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
     arena.execute([&] {
       tbb::parallel_for(std::size_t{0}, chunk_views.size(), [&](std::size_t j) {
-        write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j], opt.undistort ? &undistort_map : nullptr);
+        write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j], opt.undistort ? &undistort_map : nullptr,
+                         opt.color_raw);
         stats[mine[first + j]] = view_stats(chunk_views[j]);
       });
     });
@@ -896,7 +936,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   t0 = Clock::now();
   nlohmann::json manifest = image_manifest(opt, scene, scene_path, scene_sha, *sensor, rig);
   nlohmann::json views = nlohmann::json::array();
-  for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i], opt.undistort));
+  for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i], optional_view_files(opt)));
   if (sharded) {
     ShardManifest shard;
     shard.index = static_cast<std::size_t>(opt.shard_index);

@@ -38,8 +38,7 @@ std::string read_bytes(const fs::path& path) {
 // The files of a view entry (dataset.json "views"), relative to the dataset folder.
 const std::vector<const char*> kImageFileKeys = {"rgb", "depth", "gt_depth", "gt_range", "gt_normal", "gt_instance", "cloud"};
 const std::vector<const char*> kScanFileKeys = {"scan"};
-// Files a view entry has only when the dataset was made with them (--undistort).
-const std::vector<const char*> kOptionalImageFileKeys = {"undistorted_rgb", "undistorted_depth"};
+
 
 // A merge holds every view's exact data and an overlap matrix of views²: twice the rig's
 // 100000 views (cross-source scans) is beyond any machine already.
@@ -324,6 +323,16 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
     throw Error(first_json.string() + ": dataset_views is " + std::to_string(n_views) + ", but the " + std::to_string(shards.size()) +
                 " shards hold " + std::to_string(entries_total) + " view entries" +
                 (n_views > kMaxMergeViews ? " (a merge takes at most " + std::to_string(kMaxMergeViews) + " views)" : ""));
+  // The optional view files (kOptionalViewFiles) are those of the first view entry of any shard.
+  nlohmann::json first_entry = nlohmann::json::object();
+  for (const ShardManifest& s : shards)
+    if (!s.views.empty()) {
+      first_entry = s.views.front();
+      break;
+    }
+  std::vector<std::string> optional_files;
+  for (const char* key : detail::kOptionalViewFiles)
+    if (!scan && first_entry.is_object() && first_entry.contains(key)) optional_files.emplace_back(key);
   std::vector<ShardView> views(n_views);
   std::vector<char> have(n_views, 0);
   for (std::size_t s = 0; s < shards.size(); ++s) {
@@ -342,11 +351,12 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
       view.entry = v;
       in_file(where + "view " + std::to_string(i) + ": ", [&] {
         for (const char* key : scan ? kScanFileKeys : kImageFileKeys) (void)entry_file(v, key, i);
-        for (const char* key : kOptionalImageFileKeys) {
+        // An optional file (--undistort, a colour camera) is in every view's entry or in none.
+        for (const char* key : detail::kOptionalViewFiles) {
           if (scan) break;
-          if (v.contains(key) != first.manifest.contains("undistorted"))
-            throw Error(std::string(key) + (v.contains(key) ? " in a dataset without" : " missing in a dataset with") +
-                        " rectified images (manifest.undistorted)");
+          if (v.contains(key) != first_entry.contains(key))
+            throw Error(std::string(key) + (v.contains(key) ? " in this view but not in the first view's entry"
+                                                            : " missing here but in the first view's entry"));
           if (v.contains(key)) (void)entry_file(v, key, i);
         }
         view.pose = pose_from(v, scan ? "T_world_sensor" : "T_world_camera");
@@ -417,14 +427,13 @@ GenerateSummary merge_shards(const std::vector<fs::path>& shard_dirs, const Merg
     fs::create_directories(tmp / "scan", ec);
     if (ec) throw Error((tmp / "scan").string() + ": cannot create folder: " + ec.message());
   } else {
-    detail::create_image_folders(tmp, first.manifest.contains("undistorted"));
+    detail::create_image_folders(tmp, optional_files);
   }
   nlohmann::json entries = nlohmann::json::array();
   for (std::size_t i = 0; i < n_views; ++i) {
     const fs::path& dir = shard_dirs[views[i].shard];
     std::vector<const char*> keys = scan ? kScanFileKeys : kImageFileKeys;
-    for (const char* key : kOptionalImageFileKeys)
-      if (!scan && views[i].entry.contains(key)) keys.push_back(key);
+    for (const std::string& key : optional_files) keys.push_back(key.c_str());
     for (const char* key : keys) {
       check_interrupted();
       const std::string rel = detail::view_file(key, i);

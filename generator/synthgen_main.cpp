@@ -177,6 +177,14 @@ int main(int argc, char** argv) {
   app.add_option("--platform-speed", opt.platform_speed,
                  "Spinning LiDAR on a moving platform: drive forward at this speed (m/s) during each revolution (0 = static)")
       ->capture_default_str();
+  std::vector<std::string> color_params;
+  app.add_option("--color-camera", opt.color_camera,
+                 "Colour camera: ideal (the exact colour) | cmos (exposure, shot/read noise, full well, ADC, vignetting, white "
+                 "balance, Bayer, JPEG; docs/sensors/color_camera.md)")
+      ->check(CLI::IsMember({"ideal", "cmos"}))
+      ->capture_default_str();
+  app.add_option("--color-param", color_params, "Colour camera parameter override key=value (repeatable)");
+  app.add_flag("--color-raw", opt.color_raw, "Also write raw/NNNNNN.png: the colour camera's 16-bit DN before white balance and demosaic");
   app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
       ->check(CLI::IsMember({"lambert", "albedo"}))
       ->capture_default_str();
@@ -293,6 +301,22 @@ int main(int argc, char** argv) {
         return 2;
       }
       opt.sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    for (const std::string& kv : color_params) {
+      const auto eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0) {
+        std::cerr << "synthgen: --color-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
+        return 2;
+      }
+      opt.color_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+    try {
+      const synthreg::ColorCamera color_camera(opt.color_camera, opt.color_params);
+      if (opt.color_raw && color_camera.is_ideal())
+        throw synthreg::Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
+    } catch (const synthreg::Error& e) {
+      std::fprintf(stderr, "synthgen: %s\n", e.what());
+      return 2;
     }
     for (const std::string& kv : cross_params) {
       const auto eq = kv.find('=');

@@ -41,6 +41,8 @@ const Kind& kind_of(OutputFolder kind) {
        "dataset.json", "camera_intrinsic.json", "groundtruth.txt", "trajectory.log", "rgb.txt", "depth.txt", "associations.txt",
        "pairs.csv", "problems.csv", "rgb/NNNNNN.png", "depth/NNNNNN.png", "gt/depth/NNNNNN.exr", "gt/range/NNNNNN.exr",
        "gt/normal/NNNNNN.exr", "gt/instance/NNNNNN.png", "cloud/NNNNNN.ply", "scan/NNNNNN.ply",
+       // --undistort; a colour camera other than ideal (its exact colour; --color-raw)
+       "undistorted/rgb/NNNNNN.png", "undistorted/depth/NNNNNN.png", "gt/color/NNNNNN.exr", "raw/NNNNNN.png",
        // a shard folder: its manifest, the --problems-from copy, scan shards' exact points
        "shard.json", "problems_from.csv", "exact/NNNNNN.f32"}};
   static const Kind method{"regrun",

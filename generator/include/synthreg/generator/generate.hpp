@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "synthreg/camera.hpp"
+#include "synthreg/noise/color_camera.hpp"
 #include "synthreg/generator/problems.hpp"
 #include "synthreg/generator/rig.hpp"
 #include "synthreg/noise/sensor_model.hpp"
@@ -24,15 +25,21 @@ inline constexpr double kDepthPngScale = 1000.0;  ///< depth PNG units per metre
 struct CapturedView {
   Mat4d T_world_camera;
   Frame exact;
-  Measurement measured;
+  Measurement measured;  ///< its colour is the colour camera's output (the ideal camera: the sensor's colour)
+  /// With a colour camera other than ideal: the sensor's colour before it (the exact linear
+  /// colour, gt/color), and the camera's raw image and exposure. Empty for the ideal camera.
+  std::vector<Vec3f> exact_color;
+  ColorImage color_camera;
 };
 
 [[nodiscard]] CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k,
                                         const Mat4d& T_world_camera, const RenderOptions& render, std::uint64_t seed,
                                         std::uint32_t view);
 /// The same into `out`, reusing its exact-frame buffers.
+/// `camera`: the colour camera the sensor's colour goes through (nullptr or ideal: none).
 void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
-                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& out);
+                  const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& out,
+                  const ColorCamera* camera = nullptr);
 
 /// The simulated measurement as a camera-frame cloud (x y z, exact geometric normal, sRGB colour),
 /// valid pixels in raster order.
@@ -59,6 +66,11 @@ struct GenerateOptions {
   /// Also write each view's rectified colour and depth (undistorted/, generator/undistort.hpp);
   /// needs a distorted camera.
   bool undistort = false;
+  /// The colour camera (noise_models/include/synthreg/noise/color_camera.hpp): ideal or cmos,
+  /// with key=value overrides; anything but ideal also writes gt/color (the exact linear colour).
+  std::string color_camera = "ideal";
+  KeyValues color_params;
+  bool color_raw = false;  ///< write raw/NNNNNN.png, the colour camera's DN (needs a camera other than ideal)
   ProblemSpec problems;
   std::uint64_t seed = 0;
   int threads = 0;                           ///< 0 = all cores; never changes the output
