@@ -25,7 +25,9 @@ add_compile_options($<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off>)
 # Every dependency is a Debian 12 package (scripts/install-deps lists them).
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(embree 3 REQUIRED)
-find_package(OpenImageIO REQUIRED)
+find_package(PNG REQUIRED)
+find_package(OpenEXR 3 REQUIRED CONFIG)
+find_package(OpenImageIO REQUIRED)  # only the image plugin links it (src/CMakeLists.txt)
 # Debian 12's OpenImageIO config lists /usr/include/opencv4 even when OpenCV is not installed;
 # drop include paths that do not exist so the imported target is usable without libopencv-dev.
 get_target_property(_oiio_includes OpenImageIO::OpenImageIO INTERFACE_INCLUDE_DIRECTORIES)

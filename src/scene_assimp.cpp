@@ -9,11 +9,9 @@
 //   main source, stores 8-bit sRGB colours in practice; OBJ and the others follow the same rule.
 // - UVs: assimp gives v up (v = 0 at the bottom of the image, OpenGL); a Scene has v down like
 //   glTF (v = 0 is texel row 0, the top), so v' = 1 - v.
-// - Textures are read with OpenImageIO relative to the model file (or embedded, "*N"). Integer
+// - Textures are read with OpenImageIO (through the image plugin, src/image_plugin.hpp) relative to the model file (or embedded, "*N"). Integer
 //   images are taken as sRGB-encoded; floating-point images as linear, and encoded to sRGB.
 // Normals and winding follow the same rules as the glTF loader (see scene_gltf.cpp).
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <array>
@@ -35,6 +33,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "image_plugin.hpp"
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/scene.hpp"
@@ -57,6 +56,9 @@ namespace synthreg {
 
 namespace {
 
+using detail::DecodedImage;
+using detail::decode_image;
+
 namespace fs = std::filesystem;
 
 std::string describe(const char* kind, std::size_t index, const std::string& name) {
@@ -66,7 +68,7 @@ std::string describe(const char* kind, std::size_t index, const std::string& nam
 }
 
 // ---------------------------------------------------------------------------------------------
-// Images through OpenImageIO
+// Images through the image plugin (OpenImageIO, loaded on first use: image_plugin.hpp)
 
 struct Rgba8Image {
   int width = 0;
@@ -84,40 +86,20 @@ std::uint8_t float_to_u8(float v) {
   return static_cast<std::uint8_t>(std::lround(v * 255.f));
 }
 
-std::optional<Rgba8Image> read_rgba8(OIIO::ImageInput& in, std::string& reason) {
-  const OIIO::ImageSpec& spec = in.spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > kMaxTextureSide ||
-      spec.height > kMaxTextureSide ||
-      static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height) > kMaxTexturePixels) {
-    reason = "unsupported image size " + std::to_string(spec.width) + "x" + std::to_string(spec.height) + "x" +
-             std::to_string(spec.nchannels);
-    return std::nullopt;
-  }
-  const std::size_t pixels = static_cast<std::size_t>(spec.width) * static_cast<std::size_t>(spec.height);
-  const auto channels = static_cast<std::size_t>(spec.nchannels);
-  const bool linear = spec.format.is_floating_point();
-  std::vector<float> values(pixels * channels);
-  std::vector<std::uint8_t> bytes;
-  bool ok = false;
-  if (linear) {
-    ok = in.read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, values.data());
-  } else {
-    bytes.resize(pixels * channels);
-    ok = in.read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, bytes.data());
-  }
-  if (!ok) {
-    reason = "cannot decode the image: " + in.geterror();
-    return std::nullopt;
-  }
+// The decoded pixels (8-bit, or float and linear) as 8-bit sRGB RGBA.
+Rgba8Image to_rgba8(const DecodedImage& image) {
+  const std::size_t pixels = static_cast<std::size_t>(image.width) * static_cast<std::size_t>(image.height);
+  const auto channels = static_cast<std::size_t>(image.channels);
+  const bool linear = image.is_float;
   auto colour = [&](std::size_t p, std::size_t c) -> std::uint8_t {
-    return linear ? linear_to_srgb8(values[p * channels + c]) : bytes[p * channels + c];
+    return linear ? linear_to_srgb8(image.floats()[p * channels + c]) : image.bytes[p * channels + c];
   };
   auto alpha = [&](std::size_t p, std::size_t c) -> std::uint8_t {
-    return linear ? float_to_u8(values[p * channels + c]) : bytes[p * channels + c];
+    return linear ? float_to_u8(image.floats()[p * channels + c]) : image.bytes[p * channels + c];
   };
   Rgba8Image out;
-  out.width = spec.width;
-  out.height = spec.height;
+  out.width = image.width;
+  out.height = image.height;
   out.rgba.resize(pixels * 4);
   for (std::size_t p = 0; p < pixels; ++p) {
     std::uint8_t* dst = out.rgba.data() + 4 * p;
@@ -133,15 +115,12 @@ std::optional<Rgba8Image> read_rgba8(OIIO::ImageInput& in, std::string& reason) 
 }
 
 std::optional<Rgba8Image> decode_file(const fs::path& path, std::string& reason) {
-  auto in = OIIO::ImageInput::open(path.string());
-  if (!in) {
-    reason = "cannot open the image: " + OIIO::geterror();
-    return std::nullopt;
-  }
-  return read_rgba8(*in, reason);
+  const auto image = decode_image(path, nullptr, 0, "", kMaxTextureSide, kMaxTexturePixels, reason);
+  if (!image) return std::nullopt;
+  return to_rgba8(*image);
 }
 
-/// OIIO picks its reader by file extension, so an embedded image needs a plausible one:
+/// OpenImageIO picks its reader by file extension, so an embedded image needs a plausible one:
 /// assimp's format hint if it has one, else a guess from the first bytes.
 std::string guess_extension(const std::uint8_t* data, std::size_t size, const std::string& hint) {
   static const std::array<std::string, 10> kKnown = {"png", "jpg", "jpeg", "bmp", "tga", "tif", "tiff", "gif", "dds", "exr"};
@@ -157,13 +136,9 @@ std::string guess_extension(const std::uint8_t* data, std::size_t size, const st
 
 std::optional<Rgba8Image> decode_memory(const std::uint8_t* data, std::size_t size, const std::string& hint,
                                         std::string& reason) {
-  OIIO::Filesystem::IOMemReader memory(data, size);  // must outlive the ImageInput
-  auto in = OIIO::ImageInput::open("embedded." + guess_extension(data, size, hint), nullptr, &memory);
-  if (!in) {
-    reason = "cannot open the embedded image: " + OIIO::geterror();
-    return std::nullopt;
-  }
-  return read_rgba8(*in, reason);
+  const auto image = decode_image({}, data, size, guess_extension(data, size, hint), kMaxTextureSide, kMaxTexturePixels, reason);
+  if (!image) return std::nullopt;
+  return to_rgba8(*image);
 }
 
 std::optional<Rgba8Image> decode_embedded(const aiTexture& texture, std::string& reason) {

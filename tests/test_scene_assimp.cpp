@@ -214,6 +214,32 @@ TEST(SceneAssimp, TexturedObjPutsVOneOnTheTopRowOfTheImage) {
   for (const Vec3f& n : m.normals) EXPECT_NEAR(n.z(), 1.f, 1e-6f);
 }
 
+// Texture decoding lives in a plugin (src/image_plugin.hpp, OpenImageIO loaded on first use).
+// A program that finds none, or finds a file that is not one, fails the scene load with a
+// message saying so; it never crashes. (A copy of synthgen outside the build tree finds no
+// plugin beside it; SYNTHREG_PLUGIN_DIR is searched first.)
+TEST(SceneAssimp, AMissingOrBrokenImagePluginIsAClearError) {
+  const test::TempDir dir("plugin");
+  fs::create_directories(dir / "bin");
+  fs::copy_file(SYNTHREG_SYNTHGEN, dir / "bin" / "synthgen");
+  const std::string args = " " + (kData / "textured_quad.obj").string() + " --views 2 --width 16 --height 12 -q -o ";
+  const test::RunResult missing =
+      test::run_command("SYNTHREG_PLUGIN_DIR= " + (dir / "bin" / "synthgen").string() + args + (dir / "a").string(), dir / "log.txt");
+  EXPECT_EQ(missing.code, 1) << missing.out;
+  EXPECT_NE(missing.out.find("the image plugin libsynthreg_oiio_images.so (OpenImageIO) was not found"), std::string::npos)
+      << missing.out;
+  fs::create_directories(dir / "plugins");
+  test::write_text(dir / "plugins" / "libsynthreg_oiio_images.so", "not a shared library");
+  const test::RunResult broken = test::run_command("SYNTHREG_PLUGIN_DIR=" + (dir / "plugins").string() + " " +
+                                                       (dir / "bin" / "synthgen").string() + args + (dir / "b").string(),
+                                                   dir / "log.txt");
+  EXPECT_EQ(broken.code, 1) << broken.out;
+  EXPECT_NE(broken.out.find((dir / "plugins" / "libsynthreg_oiio_images.so").string() + ": cannot load"), std::string::npos)
+      << broken.out;
+  EXPECT_FALSE(fs::exists(dir / "a"));
+  EXPECT_FALSE(fs::exists(dir / "b"));
+}
+
 TEST(SceneAssimp, MissingTextureIsAnErrorUnlessAllowed) {
   TempDir dir("assimp_missing_texture");
   write_text(dir / "m.mtl", "newmtl m\nKd 0.5 0.5 0.5\nmap_Kd missing.png\n");
