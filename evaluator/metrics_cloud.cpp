@@ -12,12 +12,13 @@ std::vector<Vec3d> back_project(const std::vector<float>& depth, const PinholeIn
   std::vector<Vec3d> points;
   if (stride == 0) stride = 1;
   std::size_t valid = 0;
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (int v = 0; v < k.height; ++v)
     for (int u = 0; u < k.width; ++u) {
       const double z = depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
       if (!(z > 0) || !std::isfinite(z)) continue;
       if (valid++ % stride != 0) continue;
-      points.push_back(z * k.ray_z1(u, v));
+      points.push_back(z * (*rays)(u, v));
     }
   return points;
 }

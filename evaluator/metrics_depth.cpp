@@ -86,6 +86,7 @@ std::vector<std::uint8_t> seen_by_other_views(const PinholeIntrinsics& k, const 
                   " pixels, the intrinsics " + std::to_string(k.pixel_count()));
   std::vector<std::uint8_t> seen(k.pixel_count(), 0);
   const std::vector<float>& own = exact[view];
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (std::size_t w = 0; w < exact.size(); ++w) {
     if (w == view) continue;
     const Mat4d T = rigid_inverse(T_world_camera[w]) * T_world_camera[view];
@@ -95,7 +96,7 @@ std::vector<std::uint8_t> seen_by_other_views(const PinholeIntrinsics& k, const 
       for (int u = 0; u < k.width; ++u) {
         const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u);
         if (seen[i] || !(own[i] > 0.f)) continue;
-        seen[i] = depth_sees(k, exact[w], R * (k.ray_z1(u, v) * static_cast<double>(own[i])) + t);
+        seen[i] = depth_sees(k, exact[w], R * ((*rays)(u, v) * static_cast<double>(own[i])) + t);
       }
   }
   return seen;

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Read a SynthReg dataset (format v1) with Open3D, and optionally check it against itself.
+"""Read a SynthReg dataset (format v1: a pinhole camera) with Open3D, and optionally check it against itself.
 
     read_with_open3d.py DATASET            # print what each view holds
     read_with_open3d.py DATASET --check    # also verify that Open3D agrees with our files
@@ -46,6 +46,11 @@ def main():
     ds = args.dataset
 
     manifest = json.loads((ds / "dataset.json").read_text())
+    if "distortion" in manifest["intrinsics"]:
+        # Open3D has no lens model: its back-projection of rgb/ and depth/ would be off by the lens.
+        sys.exit(f"{ds}: a camera with lens distortion (format {manifest['format_version']}): Open3D reads the rectified "
+                 "undistorted/ images of synthgen --undistort with camera_intrinsic.json, and cloud/ holds the exact "
+                 "points (docs/open3d.md); this example reads pinhole datasets")
     depth_scale = manifest["depth_png"]["scale"]  # 1000: millimetres
     intrinsic = o3d.io.read_pinhole_camera_intrinsic(str(ds / "camera_intrinsic.json"))
     # trajectory.log holds camera-to-world matrices; Open3D inverts them on reading, so

@@ -271,6 +271,7 @@ void capture_view(const RayCaster& caster, const SensorModel& sensor, const Pinh
 
 PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) {
   PointCloud cloud;
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   const auto n = static_cast<std::size_t>(std::count(v.measured.valid.begin(), v.measured.valid.end(), std::uint8_t{1}));
   cloud.points.reserve(n);
   cloud.normals.reserve(n);
@@ -279,7 +280,7 @@ PointCloud measurement_cloud(const PinholeIntrinsics& k, const CapturedView& v) 
     for (int x = 0; x < k.width; ++x) {
       const std::size_t i = v.exact.index(x, y);
       if (!v.measured.valid[i]) continue;
-      cloud.points.push_back((k.ray_z1(x, y) * double(v.measured.depth[i])).cast<float>());
+      cloud.points.push_back(((*rays)(x, y) * double(v.measured.depth[i])).cast<float>());
       cloud.normals.push_back(v.exact.normal[i]);
       const Vec3f& c = v.measured.color[i];
       cloud.colors.push_back({linear_to_srgb8(c.x()), linear_to_srgb8(c.y()), linear_to_srgb8(c.z())});
@@ -614,6 +615,7 @@ std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts part
 
   // Registration problems over the pairs in the overlap range (or a given list, re-scored).
   std::vector<Vec3d> centroid_target(n_views * n_views, Vec3d::Zero());
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (std::size_t s = 0; s < n_views; ++s) {
     Vec3d sum = Vec3d::Zero();
     std::size_t count = 0;
@@ -621,7 +623,7 @@ std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts part
       for (int u = 0; u < k.width; ++u) {
         const float z = exact_depth[s][static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
         if (z > 0.f) {
-          sum += k.ray_z1(u, v) * double(z);
+          sum += (*rays)(u, v) * double(z);
           ++count;
         }
       }
@@ -657,11 +659,14 @@ std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts part
                               {"intrinsic_matrix", {k.fx, 0.0, 0.0, 0.0, k.fy, 0.0, k.cx, k.cy, 1.0}}};
   write_text(tmp / "camera_intrinsic.json", o3d.dump(2) + "\n");
   std::string rgb_txt = "# color images\n# timestamp filename\n", depth_txt = "# depth maps\n# timestamp filename\n", assoc;
+  // With --undistort the TUM indexes name the rectified images, which camera_intrinsic.json (a
+  // pinhole) describes; the distorted ones need the lens (dataset.json) and are named there.
+  const std::string rectified = parts.manifest.contains("undistorted") ? "undistorted/" : "";
   for (std::size_t i = 0; i < n_views; ++i) {
     const std::string ts = std::to_string(i), name = view_name(i);
-    rgb_txt += ts + " rgb/" + name + ".png\n";
-    depth_txt += ts + " depth/" + name + ".png\n";
-    assoc += ts + " rgb/" + name + ".png " + ts + " depth/" + name + ".png\n";
+    rgb_txt += ts + " " + rectified + "rgb/" + name + ".png\n";
+    depth_txt += ts + " " + rectified + "depth/" + name + ".png\n";
+    assoc += ts + " " + rectified + "rgb/" + name + ".png " + ts + " " + rectified + "depth/" + name + ".png\n";
   }
   write_text(tmp / "rgb.txt", rgb_txt);
   write_text(tmp / "depth.txt", depth_txt);
@@ -859,6 +864,9 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
 
   // Scan models and their parameters are checked before the scene is loaded: bad input fails fast.
   if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty()) {
+    if (!opt.intrinsics.distortion.is_none() || opt.undistort || opt.color_camera != "ideal" || opt.color_raw)
+      throw Error("--sensor " + opt.sensor + " scans: a lens (--distortion, --fisheye, a preset with one), --undistort, "
+                  "--color-camera and --color-raw are for image sensors");
     if (!is_scan_model(opt.sensor))
       throw Error("--cross-sensor needs a scan --sensor (vlp16, hdl64, tls), not '" + opt.sensor + "'");
     if (!opt.cross_sensor.empty() && !is_scan_model(opt.cross_sensor))

@@ -15,12 +15,13 @@ double view_overlap(const PinholeIntrinsics& k, const std::vector<float>& source
   const Mat3d R = T_target_source.topLeftCorner<3, 3>();
   const Vec3d t = T_target_source.topRightCorner<3, 1>();
   std::size_t valid = 0, seen = 0;
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
       const float z = source_depth[static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)];
       if (!(z > 0.f)) continue;
       ++valid;
-      if (depth_sees(k, target_depth, R * (k.ray_z1(u, v) * static_cast<double>(z)) + t)) ++seen;
+      if (depth_sees(k, target_depth, R * ((*rays)(u, v) * static_cast<double>(z)) + t)) ++seen;
     }
   }
   return valid == 0 ? 0.0 : static_cast<double>(seen) / static_cast<double>(valid);

@@ -184,8 +184,10 @@ std::string ShardManifest::fingerprint() const {
 }
 
 void write_shard_manifest(const fs::path& dir, const ShardManifest& shard) {
+  const bool newer = shard.manifest.value("format_version", 1) > 1 || shard.manifest.contains("undistorted") ||
+                     shard.manifest.contains("color_camera");
   const nlohmann::json j = {{"format", "synthreg-shard"},
-                            {"format_version", kShardFormatVersion},
+                            {"format_version", newer ? kShardFormatVersionMax : kShardFormatVersion},
                             {"shard", shard.index},
                             {"shards", shard.count},
                             {"slicing", "views i with i % shards == shard"},
@@ -219,9 +221,10 @@ ShardManifest read_shard_manifest(const fs::path& dir) {
   }
   try {
     if (j.at("format").get<std::string>() != "synthreg-shard") throw Error(file.string() + ": format is not \"synthreg-shard\"");
-    if (j.at("format_version").get<int>() != kShardFormatVersion)
+    const int version = j.at("format_version").get<int>();
+    if (version < kShardFormatVersion || version > kShardFormatVersionMax)
       throw Error(file.string() + ": shard format version " + j.at("format_version").dump() + " (this synthgen reads " +
-                  std::to_string(kShardFormatVersion) + ")");
+                  std::to_string(kShardFormatVersion) + " to " + std::to_string(kShardFormatVersionMax) + ")");
     ShardManifest s;
     s.index = unsigned_field(j, "shard");
     s.count = unsigned_field(j, "shards");

@@ -30,6 +30,17 @@ void require(bool ok, const std::string& key, const std::string& what) {
 
 bool is_flag(double v) { return v == 0.0 || v == 1.0; }
 
+// The least of 1 + k1 s + k2 s² over s = ρ² in [0, s_max]: at an end or at the vertex.
+double min_polynomial(double k1, double k2, double s_max) {
+  const auto at = [&](double s) { return 1.0 + s * (k1 + s * k2); };
+  double least = std::min(at(0.0), at(s_max));
+  if (k2 > 0.0) {
+    const double vertex = -k1 / (2.0 * k2);
+    if (vertex > 0.0 && vertex < s_max) least = std::min(least, at(vertex));
+  }
+  return least;
+}
+
 }  // namespace
 
 ColorCamera::ColorCamera(const std::string& model, const KeyValues& params) : model_(model) {
@@ -93,12 +104,12 @@ ColorCamera::ColorCamera(const std::string& model, const KeyValues& params) : mo
   require(max_gain_ >= 1, "max_gain", "must be >= 1");
   require(ae_target_ > 0 && ae_target_ < 1, "ae_target", "must be in (0, 1) (fraction of the ADC range)");
   require(is_flag(vignetting_cos4_), "vignetting_cos4", "must be 0 or 1");
-  // 1 + k1 ρ² + k2 ρ⁴ must stay positive out to the image corners (ρ = 1).
-  for (int s = 0; s <= 100; ++s) {
-    const double r2 = s / 100.0;
-    require(1.0 + r2 * (vignetting_k1_ + r2 * vignetting_k2_) > 0, "vignetting_k1",
-            "and vignetting_k2 make the vignetting factor 1 + k1 r^2 + k2 r^4 reach 0 inside the image");
-  }
+  // 1 + k1 ρ² + k2 ρ⁴ must stay positive out to a centred image's corners (ρ = 1); capture()
+  // checks the image's own corners, which an off-centre principal point puts beyond ρ = 1.
+  require(min_polynomial(vignetting_k1_, vignetting_k2_, 1.0) > 0, "vignetting_k1",
+          "and vignetting_k2 make the vignetting factor 1 + k1 r^2 + k2 r^4 reach 0 inside the image");
+  require(dark_dn(std::max(analog_gain_, max_gain_)) < max_dn(), "dark_e",
+          "and black_level_dn put the dark level at or above the ADC's maximum");
   require(is_flag(awb_), "awb", "must be 0 or 1");
   require(awb_error_ >= 0 && awb_error_ < 1, "awb_error", "must be in [0, 1) (standard deviation of the log gain)");
   require(is_flag(bayer_), "bayer", "must be 0 or 1");
@@ -223,6 +234,14 @@ ColorImage ColorCamera::capture(const std::vector<Vec3f>& radiance, const Pinhol
       green_rate[i] = per_second[1] * std::max(0.0, double(radiance[i][1])) * vignette[i];
     }
   });
+  // The vignetting polynomial out to this image's farthest corner from the principal point.
+  double s_max = 0.0;
+  for (const double u : {0.0, double(w - 1)})
+    for (const double v : {0.0, double(h - 1)})
+      s_max = std::max(s_max, ((u - k.cx) * (u - k.cx) + (v - k.cy) * (v - k.cy)) / (0.25 * (double(w) * w + double(h) * h)));
+  if (!(min_polynomial(vignetting_k1_, vignetting_k2_, s_max) > 0.0))
+    throw Error("color camera 'cmos': parameter vignetting_k1 and vignetting_k2 make the vignetting factor reach 0 in this " +
+                std::to_string(w) + "x" + std::to_string(h) + " image (rho^2 up to " + std::to_string(s_max) + ")");
   out.exposure = choose_exposure(green_rate);
   const double t = out.exposure.exposure_s, gain = out.exposure.analog_gain;
 

@@ -213,6 +213,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
   const Vec3d projector = R_world_camera * Vec3d(baseline_, 0.0, 0.0) + t_world_camera;
   const double inv_fx = 1.0 / k.fx, inv_fy = 1.0 / k.fy;
   const bool distorted = !k.distortion.is_none();
+  const std::shared_ptr<const PixelRays> camera_rays = pixel_rays(k);  // every pixel's ray, once
   // Steps 1a and 1b by batches of kBlockRows block rows (a block row: 4 image rows, one row of
   // 16-ray packets): a batch's shadow rays are cast right after they are built, while they are
   // still in cache (640 packets, 650 kB at 640 px), in the same pass (ray order and answers as one
@@ -234,7 +235,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
           measurable[i] = 0;
           if (!(exact.depth[i] > 0.f)) continue;
           // A pinhole's k.ray_z1(u, v) without its divisions (the bits every dataset so far has).
-          const Vec3d ray_z1 = distorted ? k.ray_z1(u, v) : Vec3d((u - k.cx) * inv_fx, (v - k.cy) * inv_fy, 1.0);
+          const Vec3d ray_z1 = distorted ? (*camera_rays)(u, v) : Vec3d((u - k.cx) * inv_fx, (v - k.cy) * inv_fy, 1.0);
           const double cos_theta =
               std::min(1.0, std::abs(ray_z1.dot(exact.normal[i].cast<double>())) / std::sqrt(ray_z1.squaredNorm()));
           theta[i] = std::acos(static_cast<float>(cos_theta));  // θ is kept in float: float acos is enough
@@ -362,7 +363,7 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
       // Through a lens model the point is projected as it is.
       if (distorted) {
         const double z = m.valid[i] ? static_cast<double>(m.depth[i]) : static_cast<double>(exact.depth[i]);
-        if (z > 0.0) m.color[i] = sample_color(rgb.color, w, h, k.project(z * k.ray_z1(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0)));
+        if (z > 0.0) m.color[i] = sample_color(rgb.color, w, h, k.project(z * (*camera_rays)(u, v) - Vec3d(rgb_offset_x_, 0.0, 0.0)));
         continue;
       }
       if (m.valid[i] && step_entry >= 0) {

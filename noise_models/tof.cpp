@@ -123,6 +123,7 @@ template <class Parallel>
 std::vector<IndirectReturn> one_bounce(const Frame& exact, const SensorContext& context, int samples, double scale,
                                        const std::array<double, 3>& omega, std::size_t freq_count, const Parallel& parallel) {
   const PinholeIntrinsics& K = context.intrinsics;
+  const std::shared_ptr<const PixelRays> camera_rays = pixel_rays(K);  // every pixel's ray, once
   const Mat3d R = context.T_world_camera.block<3, 3>(0, 0);
   const Vec3d camera = context.T_world_camera.block<3, 1>(0, 3);
   const KeyedRng rng(context.seed, context.view, RngStream::kDepthNoise);
@@ -142,7 +143,7 @@ std::vector<IndirectReturn> one_bounce(const Frame& exact, const SensorContext& 
     hits.resize(count * per_pixel);
     parallel(count, 64, [&](std::size_t j) {
       const std::uint32_t i = pixels[first + j];
-      const Vec3d p1 = camera + R * (double(exact.depth[i]) * K.ray_z1(static_cast<int>(i % width), static_cast<int>(i / width)));
+      const Vec3d p1 = camera + R * (double(exact.depth[i]) * (*camera_rays)(static_cast<int>(i % width), static_cast<int>(i / width)));
       const Vec3d n1 = (R * exact.normal[i].cast<double>()).normalized();
       Vec3d b1, b2;
       orthonormal_basis(n1, b1, b2);
@@ -334,6 +335,7 @@ double TofSensor::unwrap(const std::array<double, 3>& wrapped) const {
 
 Measurement TofSensor::measure(const Frame& exact, const SensorContext& context) const {
   const PinholeIntrinsics& K = context.intrinsics;
+  const std::shared_ptr<const PixelRays> camera_rays = pixel_rays(K);  // every pixel's ray, once
   if (exact.width != K.width || exact.height != K.height || exact.size() != K.pixel_count())
     throw Error("sensor 'tof': frame size does not match the intrinsics");
   const int N = static_cast<int>(supersample_);
@@ -476,7 +478,7 @@ Measurement TofSensor::measure(const Frame& exact, const SensorContext& context)
     const int v = static_cast<int>(row);
     for (int u = 0; u < exact.width; ++u) {
       const std::size_t i = exact.index(u, v);
-      const Vec3d ray = K.ray_z1(u, v);
+      const Vec3d ray = (*camera_rays)(u, v);
       const double ray_norm = ray.norm();
       Return ret;
       if (slot[i] >= 0) {

@@ -25,7 +25,8 @@ Mat3d sensor_covariance(const Vec3d& ray_z1, double sigma_axial, double sigma_la
   return s_ray * s_ray * rr + sigma_lateral * sigma_lateral * (Mat3d::Identity() - rr);
 }
 
-double incidence_angle(const std::vector<float>& depth, const PinholeIntrinsics& k, int u, int v) {
+double incidence_angle(const std::vector<float>& depth, const PixelRays& rays, int u, int v) {
+  const PinholeIntrinsics& k = rays.intrinsics();
   const auto at = [&](int x, int y) -> double {
     if (x < 0 || y < 0 || x >= k.width || y >= k.height) return 0.0;
     const float z = depth[static_cast<std::size_t>(y) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(x)];
@@ -33,14 +34,14 @@ double incidence_angle(const std::vector<float>& depth, const PinholeIntrinsics&
   };
   const double z0 = at(u, v);
   if (!(z0 > 0.0)) return 0.0;
-  const Vec3d p0 = z0 * k.ray_z1(u, v);
+  const Vec3d p0 = z0 * rays(u, v);
   // A neighbour across a depth step is not the same surface: accept only relative jumps < 5 %.
   const auto tangent = [&](int du, int dv, Vec3d& t) {
     const double zp = at(u + du, v + dv), zm = at(u - du, v - dv);
     const auto near = [&](double z) { return z > 0.0 && std::abs(z - z0) < 0.05 * z0; };
-    if (near(zp) && near(zm)) t = zp * k.ray_z1(u + du, v + dv) - zm * k.ray_z1(u - du, v - dv);
-    else if (near(zp)) t = zp * k.ray_z1(u + du, v + dv) - p0;
-    else if (near(zm)) t = p0 - zm * k.ray_z1(u - du, v - dv);
+    if (near(zp) && near(zm)) t = zp * rays(u + du, v + dv) - zm * rays(u - du, v - dv);
+    else if (near(zp)) t = zp * rays(u + du, v + dv) - p0;
+    else if (near(zm)) t = p0 - zm * rays(u - du, v - dv);
     else return false;
     return true;
   };
@@ -51,6 +52,10 @@ double incidence_angle(const std::vector<float>& depth, const PinholeIntrinsics&
   if (!(nn > 0.0)) return 0.0;
   const double c = std::min(1.0, std::abs(n.dot(p0)) / (nn * p0.norm()));
   return std::acos(c);
+}
+
+double incidence_angle(const std::vector<float>& depth, const PinholeIntrinsics& k, int u, int v) {
+  return incidence_angle(depth, *pixel_rays(k), u, v);
 }
 
 Cloud cloud_from_depth(const std::vector<float>& depth, const std::vector<std::uint8_t>& srgb,
@@ -70,16 +75,17 @@ Cloud cloud_from_depth(const std::vector<float>& depth, const std::vector<std::u
   cloud.covariances.reserve(valid);
   if (!srgb.empty()) cloud.colors.reserve(valid);
   const double focal = 0.5 * (k.fx + k.fy);
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (int v = 0; v < k.height; ++v)
     for (int u = 0; u < k.width; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u);
       const float zf = depth[i];
       if (!(std::isfinite(zf) && zf > 0.f)) continue;
       const double z = zf;
-      const Vec3d ray = k.ray_z1(u, v);
+      const Vec3d ray = (*rays)(u, v);
       cloud.points.push_back(z * ray);
       cloud.pixels.push_back(i);
-      const double theta = std::min(incidence_angle(depth, k, u, v), kMaxCovarianceIncidence);
+      const double theta = std::min(incidence_angle(depth, *rays, u, v), kMaxCovarianceIncidence);
       cloud.covariances.push_back(sensor_covariance(ray, noise.sigma_axial(z, theta), noise.sigma_lateral(z, theta, focal)));
       if (!srgb.empty())
         cloud.colors.emplace_back(srgb8_to_linear(srgb[3 * i]), srgb8_to_linear(srgb[3 * i + 1]),

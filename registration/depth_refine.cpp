@@ -124,6 +124,7 @@ std::size_t refine_view_depth(DepthView& view, const Cloud& others, const Pinhol
   std::size_t updated = 0;
   std::vector<float> next;
   std::vector<std::uint8_t> changed(view.depth.size(), 0);
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   for (int it = 0; it < options.iterations; ++it) {
     next = view.depth;
     std::fill(changed.begin(), changed.end(), std::uint8_t{0});
@@ -133,8 +134,8 @@ std::size_t refine_view_depth(DepthView& view, const Cloud& others, const Pinhol
         const std::size_t i = v * width + u;
         const double z_hat = view.measured[i];
         if (!(z_hat > 0.0) || !(view.depth[i] > 0.f)) continue;
-        const Vec3d ray = k.ray_z1(static_cast<double>(u), static_cast<double>(v));
-        const double theta = std::min(incidence_angle(view.measured, k, static_cast<int>(u), static_cast<int>(v)),
+        const Vec3d ray = (*rays)(static_cast<int>(u), static_cast<int>(v));
+        const double theta = std::min(incidence_angle(view.measured, *rays, static_cast<int>(u), static_cast<int>(v)),
                                       kMaxCovarianceIncidence);
         const double sa = noise.sigma_axial(z_hat, theta);
         const double prior = 1.0 / (sa * sa);

@@ -164,6 +164,7 @@ nlohmann::json depth_refinement_description(const std::string& method, const Met
 Cloud fused_cloud(const Dataset& dataset, const std::vector<Mat4d>& T_world_camera, const std::vector<std::vector<float>>& depth,
                   double voxel) {
   const PinholeIntrinsics& k = dataset.intrinsics;
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);
   Cloud all;
   for (std::size_t v = 0; v < T_world_camera.size(); ++v) {
     const std::vector<float> d = v < depth.size() && !depth[v].empty() ? depth[v] : read_measured_depth(dataset, v);
@@ -173,7 +174,7 @@ Cloud fused_cloud(const Dataset& dataset, const std::vector<Mat4d>& T_world_came
       for (int x = 0; x < k.width; ++x) {
         const double z = d[static_cast<std::size_t>(y) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(x)];
         if (!(z > 0) || !std::isfinite(z)) continue;
-        const Vec3d p = z * k.ray_z1(x, y);
+        const Vec3d p = z * (*rays)(x, y);
         view.points.push_back(T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>());
       }
     append(all, voxel > 0 ? voxel_downsample(view, voxel) : view);

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
+
+#include <tbb/parallel_for.h>
 
 #include "synthreg/error.hpp"
 
@@ -33,6 +36,33 @@ void PinholeIntrinsics::validate(const std::string& where) const {
     check(0, v);
     check(width - 1, v);
   }
+}
+
+PixelRays::PixelRays(const PinholeIntrinsics& k) : k_(k) {
+  if (k.distortion.is_none()) return;
+  xy_.resize(k.pixel_count());
+  tbb::parallel_for(0, k.height, [&](int v) {
+    for (int u = 0; u < k.width; ++u) {
+      const Vec3d ray = k.ray_z1(u, v);
+      xy_[static_cast<std::size_t>(v) * static_cast<std::size_t>(k.width) + static_cast<std::size_t>(u)] = ray.head<2>();
+    }
+  });
+}
+
+std::shared_ptr<const PixelRays> pixel_rays(const PinholeIntrinsics& k) {
+  static std::mutex mutex;
+  static std::vector<std::shared_ptr<const PixelRays>> recent;  // most recent last
+  constexpr std::size_t kKept = 4;
+  {
+    const std::lock_guard lock(mutex);
+    for (const auto& r : recent)
+      if (r->intrinsics() == k) return r;
+  }
+  auto made = std::make_shared<const PixelRays>(k);  // outside the lock: two threads may both build one
+  const std::lock_guard lock(mutex);
+  recent.push_back(made);
+  if (recent.size() > kKept) recent.erase(recent.begin());
+  return made;
 }
 
 bool depth_sees(const PinholeIntrinsics& k, const std::vector<float>& depth, const Vec3d& p) {

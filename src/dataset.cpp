@@ -97,6 +97,10 @@ PinholeIntrinsics intrinsics_from_json(const nlohmann::json& k, const std::strin
     }
     out.distortion = LensDistortion::from_name(model, coefficients, dw);
   }
+  if (k.contains("camera_matrix")) {
+    const nlohmann::json expected = {{out.fx, 0.0, out.cx}, {0.0, out.fy, out.cy}, {0.0, 0.0, 1.0}};
+    if (k.at("camera_matrix") != expected) throw Error(where + ": field 'camera_matrix' is not [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]");
+  }
   out.validate(where);
   return out;
 }

@@ -15,11 +15,13 @@
 #include <png.h>
 
 #include <algorithm>
+#include <bit>
 #include <cerrno>
 #include <csetjmp>
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <new>
 #include <stdexcept>
 
 #include "synthreg/error.hpp"
@@ -31,7 +33,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kMaxSide = 1 << 20;  // beyond any image we write; keeps a bad header from asking for petabytes
+constexpr int kMaxSide = 1 << 20;  // beyond any image we write
+constexpr double kMaxPngBytes = 4.0 * (1ull << 30);  // decoded size: keeps a bad header from asking for terabytes
 
 std::vector<std::uint8_t> file_bytes(const fs::path& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
@@ -62,7 +65,11 @@ void png_ignore_warning(png_structp, png_const_charp) {}
 
 void png_append(png_structp png, png_bytep data, png_size_t size) {
   auto* out = static_cast<std::vector<std::uint8_t>*>(png_get_io_ptr(png));
-  out->insert(out->end(), data, data + size);
+  try {
+    out->insert(out->end(), data, data + size);
+  } catch (const std::bad_alloc&) {  // no exception may cross libpng's C frames
+    png_error(png, "out of memory");
+  }
 }
 void png_no_flush(png_structp) {}
 
@@ -96,7 +103,7 @@ bool encode_png(int width, int height, int channels, int bytes_per_sample, const
   png_set_tIME(png, info, &stamp);
   png_set_compression_level(png, 3);
   png_write_info(png, info);
-  if (bytes_per_sample == 2) png_set_swap(png);  // PNG stores 16-bit samples big-endian
+  if (bytes_per_sample == 2 && std::endian::native == std::endian::little) png_set_swap(png);  // PNG: big-endian
   const std::size_t row = static_cast<std::size_t>(width) * static_cast<std::size_t>(channels * bytes_per_sample);
   for (int y = 0; y < height; ++y) png_write_row(png, pixels + row * static_cast<std::size_t>(y));
   png_write_end(png, info);
@@ -124,7 +131,7 @@ bool decode_png(PngSource* src, PngImage* image, Resize* resize, PngMessage* m) 
   png_set_user_limits(png, kMaxSide, kMaxSide);
   png_read_info(png, info);
   png_set_expand(png);  // palette to RGB, grey below 8 bits to 8, tRNS to alpha
-  if (png_get_bit_depth(png, info) == 16) png_set_swap(png);
+  if (png_get_bit_depth(png, info) == 16 && std::endian::native == std::endian::little) png_set_swap(png);
   png_set_interlace_handling(png);
   png_read_update_info(png, info);
   image->width = png_get_image_width(png, info);
@@ -132,7 +139,9 @@ bool decode_png(PngSource* src, PngImage* image, Resize* resize, PngMessage* m) 
   image->channels = png_get_channels(png, info);
   image->bytes_per_sample = png_get_bit_depth(png, info) / 8;
   const png_size_t row = png_get_rowbytes(png, info);
+  if (static_cast<double>(row) * image->height > kMaxPngBytes) png_error(png, "image too large");
   std::uint8_t* pixels = (*resize)(row * image->height);
+  if (!pixels) png_error(png, "out of memory");
   for (png_uint_32 y = 0; y < image->height; ++y) png_read_row(png, pixels + row * y, nullptr);
   png_read_end(png, nullptr);
   png_destroy_read_struct(&png, &info, nullptr);
@@ -163,8 +172,12 @@ ImageData<T> read_png(const fs::path& path) {
   PngImage image;
   PngMessage m;
   std::vector<std::uint8_t> raw;
-  auto resize = [&raw](std::size_t size) {
-    raw.resize(size);
+  auto resize = [&raw](std::size_t size) -> std::uint8_t* {
+    try {
+      raw.resize(size);
+    } catch (const std::bad_alloc&) {
+      return nullptr;  // decode_png reports it through libpng
+    }
     return raw.data();
   };
   if (!decode_png(&src, &image, &resize, &m)) throw Error(path.string() + ": cannot read image: " + m.text);

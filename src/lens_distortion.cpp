@@ -14,8 +14,16 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const Vec2d kNoPoint(kNaN, kNaN);
 
-/// The smallest positive real root of a0 + a1 s + … + an sⁿ (a0 = 1 here), infinity if none:
-/// the eigenvalues of the companion matrix.
+double polynomial(const std::vector<double>& a, double s) {
+  double value = 0.0;
+  for (auto it = a.rbegin(); it != a.rend(); ++it) value = value * s + *it;
+  return value;
+}
+
+/// The smallest positive s where a0 + a1 s + … + an sⁿ (a0 = 1 > 0 here) first reaches 0,
+/// infinity if it never does: the eigenvalues of the companion matrix and, for a badly scaled
+/// polynomial whose small root they lose, a scan of a geometric grid up to s = 1e6 refined by
+/// bisection; the smaller of the two.
 double smallest_positive_root(std::vector<double> a) {
   while (!a.empty() && a.back() == 0.0) a.pop_back();
   const auto n = static_cast<Eigen::Index>(a.size()) - 1;
@@ -27,6 +35,21 @@ double smallest_positive_root(std::vector<double> a) {
   const Eigen::VectorXcd roots = Eigen::EigenSolver<Eigen::MatrixXd>(companion, false).eigenvalues();
   for (const std::complex<double>& z : roots)
     if (z.real() > 0.0 && std::abs(z.imag()) <= 1e-9 * (1.0 + std::abs(z.real()))) best = std::min(best, z.real());
+  double lo = 0.0;
+  for (int i = 0; i <= 4000; ++i) {
+    const double s = 1e-8 * std::pow(10.0, 14.0 * i / 4000.0);
+    if (s >= best) break;
+    if (polynomial(a, s) <= 0.0) {
+      double hi = s;
+      for (int halving = 0; halving < 200; ++halving) {
+        const double mid = 0.5 * (lo + hi);
+        (polynomial(a, mid) <= 0.0 ? hi : lo) = mid;
+      }
+      best = hi;
+      break;
+    }
+    lo = s;
+  }
   return best;
 }
 

@@ -365,14 +365,16 @@ struct CameraRays {
   Mat3d R_world_camera;
   Mat3d R_camera_world;
   const PinholeIntrinsics& k;
-  [[nodiscard]] Vec3d camera_dir(int u, int v) const { return k.ray_z1(u, v); }
+  std::shared_ptr<const PixelRays> rays;  ///< every pixel's ray, computed once per camera
+  /// (Packet lanes past the image's edge carry no ray that is cast; they get the formula's.)
+  [[nodiscard]] Vec3d camera_dir(int u, int v) const { return u < k.width && v < k.height ? (*rays)(u, v) : k.ray_z1(u, v); }
 };
 
 CameraRays camera_rays(const PinholeIntrinsics& k, const Mat4d& T_world_camera) {
   k.validate("camera intrinsics");
   if (!T_world_camera.allFinite()) throw Error("camera pose is not finite");
   const Mat3d R = T_world_camera.topLeftCorner<3, 3>();
-  return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose(), k};
+  return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose(), k, pixel_rays(k)};
 }
 
 void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u0, int v0, float near_clip) {

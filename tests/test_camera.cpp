@@ -76,6 +76,8 @@ TEST(LensDistortion, FoldRadiusIsTheClosedFormAndBeyondItThereIsNoPoint) {
   // Kannala–Brandt, k1 alone: 1 + 3 k1 θ² = 0 at θ = 1/√(-3 k1), below 90°.
   const LensDistortion fisheye = LensDistortion::kannala_brandt({-0.2, 0, 0, 0}, "test");
   EXPECT_NEAR(fisheye.max_radius(), std::tan(1.0 / std::sqrt(0.6)), 1e-9);
+  // A badly scaled polynomial (k3 / k1 = 3e-14): the fold is still k1's, to 1e-9.
+  EXPECT_NEAR(LensDistortion::brown_conrady({-0.3, 0, 0, 0, 1e-14}, "test").max_radius(), 1.0 / std::sqrt(0.9), 1e-9);
   EXPECT_TRUE(std::isinf(kFr1.max_radius()));
   EXPECT_TRUE(std::isinf(kFisheye.max_radius()));
   // A camera whose image reaches past the fold is refused, naming a pixel where it folds.
@@ -127,10 +129,27 @@ TEST(LensDistortion, SynthgenAgreesWithOpenCv) {
     EXPECT_NE(r.out.find(message), std::string::npos) << args << "\n" << r.out;
     EXPECT_FALSE(fs::exists(dir / "x")) << args;
   }
+  const test::RunResult scan = run("--sensor vlp16 -o " + (dir / "x").string());  // the preset's lens on a scanner
+  EXPECT_EQ(scan.code, 1) << scan.out;
+  EXPECT_NE(scan.out.find("are for image sensors"), std::string::npos) << scan.out;
   // The preset's Brown–Conrady lens, a fisheye, and the pinhole twin of both (same K and poses).
   ASSERT_EQ(run("--undistort -o " + (dir / "fr1").string()).code, 0);
   ASSERT_EQ(run("--fisheye 0.05,-0.02,0.01,-0.003 --undistort -o " + (dir / "fisheye").string()).code, 0);
   ASSERT_EQ(run("--distortion none -o " + (dir / "pinhole").string()).code, 0);
+  // Sharded and merged: the same dataset byte for byte, lens, rectified images and all; it
+  // names the rectified images in its TUM indexes; synthgen may replace it (every file is its own).
+  ASSERT_EQ(run("--undistort --shard 0/2 -o " + (dir / "s0").string()).code, 0);
+  ASSERT_EQ(run("--undistort --shard 1/2 -o " + (dir / "s1").string()).code, 0);
+  ASSERT_EQ(test::run_command(std::string(SYNTHREG_SYNTHGEN) + " merge -q " + (dir / "s0").string() + " " + (dir / "s1").string() +
+                                  " -o " + (dir / "merged").string(),
+                              dir / "log.txt")
+                .code,
+            0);
+  const std::vector<std::string> files = test::files_under(dir / "fr1");
+  ASSERT_EQ(test::files_under(dir / "merged"), files);
+  for (const std::string& f : files) EXPECT_EQ(test::read_text(dir / "merged" / f), test::read_text(dir / "fr1" / f)) << f;
+  EXPECT_NE(test::read_text(dir / "fr1" / "rgb.txt").find("0 undistorted/rgb/000000.png"), std::string::npos);
+  EXPECT_EQ(run("--undistort --overwrite -o " + (dir / "merged").string()).code, 0);
   for (const char* lens : {"fr1", "fisheye"}) {
     const test::RunResult r = test::run_command(std::string(SYNTHREG_PYTHON) + " " + SYNTHREG_SOURCE_DIR +
                                                     "/tests/distortion_crosscheck.py " + (dir / lens).string() + " " +

@@ -69,6 +69,9 @@ int synthreg_image_decode(const char* path, const unsigned char* data, size_t si
   } catch (const std::exception& e) {  // nothing may leave a C interface
     say(reason, reason_size, std::string("cannot decode the image: ") + e.what());
     return 0;
+  } catch (...) {
+    say(reason, reason_size, "cannot decode the image: unknown error");
+    return 0;
   }
 }
 

@@ -5,6 +5,7 @@
 // with it the undistorted normalised point of ((u - cx)/fx, (v - cy)/fy). Every consumer of
 // intrinsics (the ray caster, sensor models, clouds, overlap, registration, evaluation) goes
 // through ray_z1 and project, so a distorted camera stays exact everywhere.
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -43,11 +44,39 @@ struct PinholeIntrinsics {
   [[nodiscard]] std::size_t pixel_count() const {
     return static_cast<std::size_t>(width) * static_cast<std::size_t>(height);
   }
+  friend bool operator==(const PinholeIntrinsics& a, const PinholeIntrinsics& b) {
+    return a.width == b.width && a.height == b.height && a.fx == b.fx && a.fy == b.fy && a.cx == b.cx && a.cy == b.cy &&
+           a.distortion == b.distortion;
+  }
   /// Throws synthreg::Error (naming `where`) unless sizes are positive and values finite, and,
   /// with distortion, unless every pixel has a ray: the lens model inverts on the image border,
   /// within the radius where it folds, with a positive Jacobian (the map does not fold inside).
   void validate(const std::string& where) const;
 };
+
+/// Every pixel's ray_z1 of one camera, computed once: through a lens model each ray is a Newton
+/// solve (~0.2 µs), which the hot loops (rendering, overlap, clouds) would otherwise repeat per
+/// pixel and per pair. For a pinhole it computes nothing and answers k.ray_z1(u, v) itself, so
+/// results are bit-identical either way.
+class PixelRays {
+ public:
+  explicit PixelRays(const PinholeIntrinsics& k);
+  /// k.ray_z1(u, v) for a pixel of the image (0 <= u < width, 0 <= v < height).
+  [[nodiscard]] Vec3d operator()(int u, int v) const {
+    if (xy_.empty()) return k_.ray_z1(u, v);
+    const Vec2d& xy = xy_[static_cast<std::size_t>(v) * static_cast<std::size_t>(k_.width) + static_cast<std::size_t>(u)];
+    return {xy.x(), xy.y(), 1.0};
+  }
+  [[nodiscard]] const PinholeIntrinsics& intrinsics() const { return k_; }
+
+ private:
+  PinholeIntrinsics k_;
+  std::vector<Vec2d> xy_;  ///< empty for a pinhole
+};
+
+/// The PixelRays of `k`, shared: the last few cameras' tables are kept, so a caller may ask once
+/// per image or per pair. Thread-safe.
+[[nodiscard]] std::shared_ptr<const PixelRays> pixel_rays(const PinholeIntrinsics& k);
 
 /// Whether a view with z-depth image `depth` (raster order, 0 = no surface) sees the point `p`
 /// given in its camera frame: p lies in front of the camera, projects (rounded to the nearest

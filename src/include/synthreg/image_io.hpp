@@ -1,5 +1,5 @@
 #pragma once
-// Image files through OpenImageIO. Buffers are raster order, channels interleaved.
+// Image files: PNG (libpng) and EXR (OpenEXR), src/image_io.cpp. Buffers are raster order, channels interleaved.
 // Every writer throws synthreg::Error naming the file if it cannot be written.
 #include <cstdint>
 #include <filesystem>

@@ -22,6 +22,10 @@ inline constexpr const char* kShardProblemsFile = "problems_from.csv";  ///< a c
 /// x y z triples (the overlap pass's input, bit for bit); not copied into the dataset.
 inline constexpr const char* kShardExactFolder = "exact";
 inline constexpr int kShardFormatVersion = 1;
+/// A shard of a dataset that an older merge would assemble wrong (a lens: format 2; the optional
+/// view files of --undistort or a colour camera other than ideal) is shard format 2; this build
+/// reads both.
+inline constexpr int kShardFormatVersionMax = 2;
 
 /// shard.json.
 struct ShardManifest {

@@ -29,6 +29,8 @@ inline constexpr double kMaxCovarianceIncidence = 1.4;  // rad, ≈ 80°
 /// neighbours (central differences, one-sided at holes and borders); 0 when no neighbour pair
 /// exists. Radians in [0, π/2].
 [[nodiscard]] double incidence_angle(const std::vector<float>& depth, const PinholeIntrinsics& k, int u, int v);
+/// The same with the camera's rays computed once (pixel_rays), for loops over every pixel.
+[[nodiscard]] double incidence_angle(const std::vector<float>& depth, const PixelRays& rays, int u, int v);
 
 /// Points (camera frame) of every valid pixel (finite depth > 0) in raster order with their pixel
 /// indices, linear colours if `srgb` is non-empty (3 channels, interleaved), and sensor
