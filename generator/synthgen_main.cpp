@@ -49,6 +49,19 @@ std::vector<std::string> recorded_command_line(int argc, char** argv) {
   return out;
 }
 
+// Repeated `--X key=value` options into `out`; false (the reason on stderr) for one without '='.
+bool key_values(const std::vector<std::string>& given, const char* option, synthreg::KeyValues& out) {
+  for (const std::string& kv : given) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      std::cerr << "synthgen: " << option << " expects key=value, got '" << kv << "'\n";
+      return false;
+    }
+    out[kv.substr(0, eq)] = kv.substr(eq + 1);
+  }
+  return true;
+}
+
 // `--distortion` / `--fisheye`: exactly `count` comma-separated decimal numbers (no base
 // prefixes, no inf or nan), or "none". Throws synthreg::Error naming the option.
 std::optional<std::vector<double>> parse_coefficients(const std::string& text, std::size_t count, const char* option,
@@ -294,21 +307,13 @@ int main(int argc, char** argv) {
     opt.intrinsics = k;
     opt.camera = (resized || fx > 0 || fy > 0 || cx >= 0 || cy >= 0 || lens_changed) ? camera + "+custom" : camera;
     opt.rig.height_given = rig_height->count() > 0;
-    for (const std::string& kv : sensor_params) {
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        std::cerr << "synthgen: --sensor-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
-        return 2;
-      }
-      opt.sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    if (!key_values(sensor_params, "--sensor-param", opt.sensor_params)) {
+      std::cerr << app.help() << std::flush;
+      return 2;
     }
-    for (const std::string& kv : color_params) {
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        std::cerr << "synthgen: --color-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
-        return 2;
-      }
-      opt.color_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    if (!key_values(color_params, "--color-param", opt.color_params)) {
+      std::cerr << app.help() << std::flush;
+      return 2;
     }
     try {
       const synthreg::ColorCamera color_camera(opt.color_camera, opt.color_params);
@@ -318,13 +323,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "synthgen: %s\n", e.what());
       return 2;
     }
-    for (const std::string& kv : cross_params) {
-      const auto eq = kv.find('=');
-      if (eq == std::string::npos || eq == 0) {
-        std::cerr << "synthgen: --cross-sensor-param expects key=value, got '" << kv << "'\n" << app.help() << std::flush;
-        return 2;
-      }
-      opt.cross_sensor_params[kv.substr(0, eq)] = kv.substr(eq + 1);
+    if (!key_values(cross_params, "--cross-sensor-param", opt.cross_sensor_params)) {
+      std::cerr << app.help() << std::flush;
+      return 2;
     }
     opt.render.shading = synthreg::shading_from_string(shading);
     opt.problems.apply_protocol_defaults();
