@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
   synthreg::keep_freed_memory();
   synthreg::install_interrupt_handlers();
   if (argc > 1 && std::string(argv[1]) == "merge") return merge_main(argc - 1, argv + 1);
-  CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1).\n"
+  CLI::App app{"synthgen: render a mesh scene into an RGB-D dataset with exact ground truth (format v1; v2 with a lens).\n"
                "With no scene it renders the bundled default scene (room.gltf)."};
   app.set_version_flag("--version", std::string("synthgen ") + SYNTHREG_VERSION);
   app.get_formatter()->column_width(38);
