@@ -189,12 +189,13 @@ ColorExposure ColorCamera::choose_exposure(const std::vector<double>& green_rate
   e.analog_gain = analog_gain_;
   if (auto_exposure_ != 0.0) {
     // The mean is monotone in t and in the gain: bisection, in log t first at gain 1, then in
-    // the gain at the longest exposure. A fixed number of halvings: a pure function of the image.
+    // the gain at the longest exposure. A fixed rule for when to stop: a pure function of the image.
     const double target = ae_target_ * max_dn();
     const auto solve = [&](double lo, double hi, auto mean_at) {
       if (mean_at(hi) <= target) return hi;
       if (mean_at(lo) >= target) return lo;
-      for (int i = 0; i < 60; ++i) {
+      // Until the bracket is 1e-9 wide (relative): about 30 halvings of a 1e-5..1/30 s range.
+      for (int i = 0; i < 60 && hi > lo * (1.0 + 1e-9); ++i) {
         const double mid = std::sqrt(lo * hi);
         (mean_at(mid) < target ? lo : hi) = mid;
       }
