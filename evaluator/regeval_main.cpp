@@ -141,6 +141,13 @@ int main(int argc, char** argv) {
     std::cerr << "regeval: several results folders need -o REPORT_DIR and no --dataset (each method.json names its dataset)\n";
     return 2;
   }
+  // A dataset given where results belong would be read as methods named cloud, depth, gt, rgb.
+  for (const std::string& folder : results)
+    if (std::filesystem::is_regular_file(std::filesystem::path(folder) / "dataset.json")) {
+      std::cerr << "regeval: " << folder << " is a dataset (it holds dataset.json), not a results folder: run regrun on it "
+                << "(regrun " << folder << " -o results) and score the results (regeval results)\n";
+      return 2;
+    }
   opt.alignment = alignment == "anchor" ? synthreg::eval::Alignment::anchor : synthreg::eval::Alignment::umeyama_se3;
   opt.failed_as_initial = failed_as == "initial";
 

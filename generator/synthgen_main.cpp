@@ -364,6 +364,11 @@ int main(int argc, char** argv) {
         std::printf("views:   %d at %dx%d, sensor %s, valid pixels %.1f %%, depth %.3f-%.3f m\n", s.views, opt.intrinsics.width,
                     opt.intrinsics.height, opt.sensor.c_str(), 100.0 * s.mean_valid_fraction, s.min_depth, s.max_depth);
       std::printf("problems: %zu (%s)\n", s.problems, opt.problems.from.empty() ? opt.problems.protocol.c_str() : "from file");
+      if (s.problems == 0 && opt.problems.from.empty())
+        std::fprintf(stderr,
+                     "synthgen: warning: no registration problems: no pair of the %d views has an overlap in [%g, %g]; "
+                     "regrun needs some (give more --views, or lower --min-overlap)\n",
+                     s.views, opt.problems.min_overlap, opt.problems.max_overlap);
       std::printf("time:    %.3f s (load %.3f, BVH %.3f, render %.3f, encode+write+overlap %.3f)\n", s.seconds_total, s.seconds_load,
                   s.seconds_bvh, s.seconds_render, s.seconds_write);
     }

@@ -510,6 +510,13 @@ TEST_F(RegevalCli, NothingToScoreExitsOneWithTheReason) {
   EXPECT_FALSE(fs::exists(results / "report"));
   EXPECT_EQ(regeval("", work.path()).code, 2);
   EXPECT_EQ(regeval(results.string() + " --success-rre -1", work.path()).code, 2);
+  // A dataset where results belong (its cloud/, depth/, gt/, rgb/ would pass for methods): bad usage.
+  fs::create_directories(work / "ds" / "cloud");
+  test::write_text(work / "ds" / "dataset.json", "{}");
+  r = regeval((work / "ds").string(), work.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("is a dataset (it holds dataset.json), not a results folder"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(work / "ds" / "report"));
   EXPECT_EQ(regeval("--help", work.path()).code, 0);
 }
 

@@ -128,6 +128,12 @@ TEST(Synthgen, BadUsageExitsTwoWithUsage) {
   const RunResult version = run("--version", dir.path());
   EXPECT_EQ(version.code, 0);
   EXPECT_NE(version.out.find("synthgen"), std::string::npos);
+  // A dataset without problems (4 ring views overlap too little) is written, and said so with what to change.
+  const RunResult empty = run("--views 4 --width 32 --height 24 -o " + (dir / "empty").string(), dir.path());
+  EXPECT_EQ(empty.code, 0) << empty.out;
+  EXPECT_NE(empty.out.find("problems: 0"), std::string::npos) << empty.out;
+  EXPECT_NE(empty.out.find("warning: no registration problems"), std::string::npos) << empty.out;
+  EXPECT_NE(empty.out.find("lower --min-overlap"), std::string::npos) << empty.out;
 }
 
 TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
