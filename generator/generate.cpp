@@ -762,7 +762,8 @@ std::size_t write_scan_dataset_tail(const fs::path& tmp, ScanDatasetParts parts,
 namespace {
 
 // dataset.json of an image dataset, without "problems" and "views" (write_image_dataset_tail adds them).
-nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, const fs::path& scene_path, const std::string& scene_sha,
+nlohmann::json image_manifest(const GenerateOptions& opt, const ColorCamera& color_camera, const Scene& scene,
+                              const fs::path& scene_path, const std::string& scene_sha,
                               const SensorModel& sensor, const Rig& rig) {
   nlohmann::json manifest = manifest_head(opt, scene, scene_path, scene_sha);
   manifest["sensor"] = {{"model", sensor.name()}, {"parameters", sensor.parameters()}};
@@ -773,7 +774,7 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const Scene& scene, co
   // A distorted camera is format 2: a reader of v1 would take its images for a pinhole's.
   if (!opt.intrinsics.distortion.is_none()) manifest["format_version"] = 2;
   if (opt.color_camera != "ideal")
-    manifest["color_camera"] = {{"model", opt.color_camera}, {"parameters", ColorCamera(opt.color_camera, opt.color_params).parameters()}};
+    manifest["color_camera"] = {{"model", color_camera.name()}, {"parameters", color_camera.parameters()}};
   if (opt.undistort)
     manifest["undistorted"] = {{"intrinsics", intrinsics_to_json(PinholeIntrinsics{opt.intrinsics.width, opt.intrinsics.height,
                                                                                      opt.intrinsics.fx, opt.intrinsics.fy,
@@ -942,7 +943,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   }
 
   t0 = Clock::now();
-  nlohmann::json manifest = image_manifest(opt, scene, scene_path, scene_sha, *sensor, rig);
+  nlohmann::json manifest = image_manifest(opt, color_camera, scene, scene_path, scene_sha, *sensor, rig);
   nlohmann::json views = nlohmann::json::array();
   for (const std::size_t i : mine) views.push_back(image_view_entry(i, rig.T_world_camera[i], stats[i], optional_view_files(opt)));
   if (sharded) {

@@ -160,10 +160,11 @@ double ColorCamera::electrons_per_second(int channel) const {
   return qe_[c] * irradiance * pitch * pitch / photon_energy;
 }
 
-double ColorCamera::vignetting(const PinholeIntrinsics& k, int u, int v) const {
+double ColorCamera::vignetting(const PixelRays& rays, int u, int v) const {
+  const PinholeIntrinsics& k = rays.intrinsics();
   double factor = 1.0;
   if (vignetting_cos4_ != 0.0) {
-    const double cos2 = 1.0 / k.ray_z1(u, v).squaredNorm();  // the ray has z = 1
+    const double cos2 = 1.0 / rays(u, v).squaredNorm();  // the ray has z = 1
     factor = cos2 * cos2;
   }
   const double du = u - k.cx, dv = v - k.cy;
@@ -226,12 +227,13 @@ ColorImage ColorCamera::capture(const std::vector<Vec3f>& radiance, const Pinhol
   const std::array<double, 3> per_second{electrons_per_second(0), electrons_per_second(1), electrons_per_second(2)};
 
   // Expected photo-electrons per second of every pixel: vignetting once per pixel.
+  const std::shared_ptr<const PixelRays> rays = pixel_rays(k);  // through a lens: one solve per pixel, once
   std::vector<double> vignette(n);
   std::vector<double> green_rate(n);
   tbb::parallel_for(0, h, [&](int v) {
     for (int u = 0; u < w; ++u) {
       const std::size_t i = static_cast<std::size_t>(v) * static_cast<std::size_t>(w) + static_cast<std::size_t>(u);
-      vignette[i] = vignetting(k, u, v);
+      vignette[i] = vignetting(*rays, u, v);
       green_rate[i] = per_second[1] * std::max(0.0, double(radiance[i][1])) * vignette[i];
     }
   });

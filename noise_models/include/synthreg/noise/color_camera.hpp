@@ -63,9 +63,10 @@ class ColorCamera {
   /// Expected photo-electrons per second per unit of colour of channel c (0 R, 1 G, 2 B) on the
   /// optical axis without vignetting: η_c · radiance_scale · π / (4 N²) · A · λ_c / (h c).
   [[nodiscard]] double electrons_per_second(int channel) const;
-  /// The vignetting factor of pixel (u, v): cos⁴ of its ray's angle to the optical axis (if
-  /// enabled) times 1 + k1 ρ² + k2 ρ⁴, ρ the distance to the principal point over half the diagonal.
-  [[nodiscard]] double vignetting(const PinholeIntrinsics& k, int u, int v) const;
+  /// The vignetting factor of pixel (u, v) of the camera `rays` belong to: cos⁴ of its ray's angle
+  /// to the optical axis (if enabled) times 1 + k1 ρ² + k2 ρ⁴, ρ the distance to the principal
+  /// point over half the diagonal.
+  [[nodiscard]] double vignetting(const PixelRays& rays, int u, int v) const;
   /// The DN of a pixel holding the full well at analog gain `gain` (ADC clipping included).
   [[nodiscard]] double full_well_dn(double gain) const;
   /// The dark level in DN: K · gain · μ_d + black level.
