@@ -203,6 +203,8 @@ nlohmann::json manifest_head(const GenerateOptions& opt, const Scene& scene, con
                        {"bounds_max", {box.hi.x(), box.hi.y(), box.hi.z()}},
                        {"allow_missing_textures", opt.load.allow_missing_textures},
                        {"warnings", scene.warnings}};
+  // Only when lifted, so that every dataset written under the rule keeps its bytes.
+  if (opt.load.allow_outside_references) manifest["scene"]["allow_outside_references"] = true;
   return manifest;
 }
 

@@ -219,6 +219,9 @@ int main(int argc, char** argv) {
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
   app.add_flag("--allow-missing-textures", opt.load.allow_missing_textures,
                "Render a material whose texture is missing with its base colour (warns) instead of failing");
+  app.add_flag("--allow-outside-references", opt.load.allow_outside_references,
+               "Let the scene name files outside its folder (absolute paths, '..', symbolic links that lead out); "
+               "refused by default, so a contributed scene cannot make synthgen read arbitrary files");
   app.add_flag("--overwrite", opt.overwrite,
                "Replace an existing output folder, atomically once the new one is complete: only an empty folder or a dataset or "
                "shard synthgen wrote, holding nothing but synthgen's files (docs/dataset_format.md)");

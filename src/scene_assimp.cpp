@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <array>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/material.h>
 #include <assimp/postprocess.h>
@@ -37,6 +38,7 @@
 #include "synthreg/color.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/scene.hpp"
+#include "synthreg/scene_references.hpp"
 
 namespace Assimp {
 
@@ -274,6 +276,22 @@ class Converter {
     return nullptr;
   }
 
+  /// The texture file a material names, under the rule that it lies in the model's folder.
+  /// Exporters often keep the absolute path of another machine; the file of that name next to
+  /// the model wins then (and is the only one tried when the path itself is refused).
+  std::optional<Rgba8Image> decode_referenced(const fs::path& given, std::string& reason) const {
+    std::string refused;
+    const std::optional<fs::path> primary =
+        resolve_reference({dir_, options_.allow_outside_references}, given, refused);
+    const fs::path beside = fs::absolute(dir_ / given.filename());
+    for (const std::optional<fs::path>& candidate : {primary, std::optional<fs::path>(beside)}) {
+      std::error_code ec;
+      if (candidate && fs::is_regular_file(*candidate, ec)) return decode_file(*candidate, reason);
+    }
+    reason = primary ? "file '" + primary->string() + "' not found" : refused + outside_reference_hint();
+    return std::nullopt;
+  }
+
   /// Index into Scene::textures, or -1 once missing_texture() has let a missing one go.
   int texture(const std::string& raw_reference, Wrap wrap_s, Wrap wrap_t, const std::string& material) {
     std::string reference = raw_reference;
@@ -290,18 +308,7 @@ class Converter {
     } else if (reference.empty()) {
       reason = "texture reference is empty";
     } else {
-      const fs::path given(reference);
-      const fs::path primary = given.is_absolute() ? given : dir_ / given;
-      // Exporters often keep the absolute path of another machine; the file next to the model wins then.
-      const std::array<fs::path, 2> candidates = {primary, dir_ / given.filename()};
-      const auto found = std::find_if(candidates.begin(), candidates.end(), [](const fs::path& p) {
-        std::error_code ec;
-        return fs::is_regular_file(p, ec);
-      });
-      if (found == candidates.end())
-        reason = "file '" + fs::absolute(primary).string() + "' not found";
-      else
-        image = decode_file(*found, reason);
+      image = decode_referenced(fs::path(reference), reason);
     }
     int result = -1;
     if (image) {
@@ -526,14 +533,50 @@ void check_ply_header(const fs::path& path, const std::string& file) {
   throw file_error(file, "PLY header", "no 'end_header' line in the first 64 KiB (truncated or not PLY)");
 }
 
+/// The files assimp opens besides the model (an OBJ's material library, a glTF's buffers…),
+/// held to the rule that they lie in the model's folder. A refused file is not opened; the
+/// import then fails or goes on without it, and either way the refusal is the error.
+class FolderIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  FolderIOSystem(fs::path model, ReferenceFolder where) : model_(fs::absolute(model).lexically_normal()), where_(std::move(where)) {}
+
+  bool Exists(const char* file) const override { return allowed(file) && Assimp::DefaultIOSystem::Exists(file); }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    return allowed(file) ? Assimp::DefaultIOSystem::Open(file, mode) : nullptr;
+  }
+  /// The first refusal, or empty.
+  [[nodiscard]] const std::string& refused() const { return refused_; }
+
+ private:
+  bool allowed(const char* file) const {
+    const fs::path path = fs::absolute(file).lexically_normal();
+    if (path == model_) return true;
+    // assimp hands over paths it made from the model's folder; judge them relative to it.
+    const fs::path relative = path.lexically_relative(fs::absolute(where_.folder).lexically_normal());
+    std::string reason;
+    if (!relative.empty() && resolve_reference(where_, relative, reason)) return true;
+    if (refused_.empty())
+      refused_ = "the model refers to '" + std::string(file) + "', which is not inside the scene's folder '" +
+                 fs::absolute(where_.folder).lexically_normal().string() + "'";
+    return false;
+  }
+
+  fs::path model_;
+  ReferenceFolder where_;
+  mutable std::string refused_;
+};
+
 Scene import(const fs::path& path, const LoadOptions& options) {
   const std::string file = path.string();
   check_ply_header(path, file);  // whatever the extension: assimp detects PLY by content too
   Assimp::Importer importer;
+  auto* io = new FolderIOSystem(path, {path.parent_path(), options.allow_outside_references});
+  importer.SetIOHandler(io);  // the importer owns it
   // Points and lines are kept through SortByPType so that dropping them can be reported.
   const unsigned flags =
       aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType | aiProcess_ValidateDataStructure;
   const aiScene* ai = importer.ReadFile(file, flags);
+  if (!io->refused().empty()) throw file_error(file, "", io->refused() + outside_reference_hint());
   if (ai == nullptr) {
     const std::string why = importer.GetErrorString();
     throw file_error(file, "", "assimp: " + (why.empty() ? std::string("import failed") : why));

@@ -36,6 +36,7 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/scene.hpp"
+#include "synthreg/scene_references.hpp"
 
 namespace synthreg {
 
@@ -260,8 +261,8 @@ Bytes make_glb(std::string json_text, const Bytes& bin) {
 
 class DocumentChecker {
  public:
-  DocumentChecker(const Json& root, std::string file, fs::path dir, const Document& doc)
-      : root_(root), file_(std::move(file)), dir_(std::move(dir)), doc_(doc) {}
+  DocumentChecker(const Json& root, std::string file, fs::path dir, const Document& doc, bool allow_outside_references)
+      : root_(root), file_(std::move(file)), dir_(std::move(dir)), doc_(doc), allow_outside_(allow_outside_references) {}
 
   /// Throws on the first problem. Returns the absolute path of every external buffer.
   std::map<std::size_t, fs::path> run(std::vector<std::string>& warnings) {
@@ -434,7 +435,10 @@ class DocumentChecker {
         continue;
       }
       if (has_uri_scheme(uri)) fail(element, "URI '" + printable(uri, 120) + "' is not a relative file reference");
-      const fs::path path = fs::absolute(dir_ / fs::path(percent_decode(uri)));
+      std::string refused;
+      const std::optional<fs::path> resolved = resolve_reference({dir_, allow_outside_}, percent_decode(uri), refused);
+      if (!resolved) fail(element, refused + outside_reference_hint());
+      const fs::path& path = *resolved;
       std::error_code ec;
       if (!fs::is_regular_file(path, ec)) fail(element, "file '" + path.string() + "' not found");
       const std::uintmax_t size = fs::file_size(path, ec);
@@ -599,6 +603,7 @@ class DocumentChecker {
   std::string file_;
   fs::path dir_;
   const Document& doc_;
+  bool allow_outside_;
   std::map<std::size_t, fs::path> buffer_paths_;
 };
 
@@ -1075,7 +1080,11 @@ class Converter {
       size = owned.size();
     } else {
       if (has_uri_scheme(uri)) return failed("URI is not a relative file reference");
-      const fs::path path = fs::absolute(dir_ / fs::path(percent_decode(uri)));
+      std::string refused;
+      const std::optional<fs::path> resolved =
+          resolve_reference({dir_, options_.allow_outside_references}, percent_decode(uri), refused);
+      if (!resolved) return failed(refused + outside_reference_hint());
+      const fs::path& path = *resolved;
       std::error_code ec;
       if (!fs::is_regular_file(path, ec)) return failed("file '" + path.string() + "' not found");
       std::optional<Bytes> bytes = read_whole_file(path);
@@ -1392,7 +1401,7 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
 
   Scene scene;
   const fs::path dir = path.parent_path();
-  const std::map<std::size_t, fs::path> buffer_paths = DocumentChecker(doc.json, file, dir, doc).run(scene.warnings);
+  const std::map<std::size_t, fs::path> buffer_paths = DocumentChecker(doc.json, file, dir, doc, options.allow_outside_references).run(scene.warnings);
 
   // What tinygltf parses: no images (read below, under our policy) and absolute buffer paths.
   Json images = Json::array();

@@ -222,7 +222,7 @@ TEST(SceneAssimp, AMissingOrBrokenImagePluginIsAClearError) {
   const test::TempDir dir("plugin");
   fs::create_directories(dir / "bin");
   fs::copy_file(SYNTHREG_SYNTHGEN, dir / "bin" / "synthgen");
-  const std::string args = " " + (kData / "textured_quad.obj").string() + " --views 2 --width 16 --height 12 -q -o ";
+  const std::string args = std::string(" ") + (kData / "textured_quad.obj").string() + " --views 2 --width 16 --height 12 -q -o ";
   const test::RunResult missing =
       test::run_command("SYNTHREG_PLUGIN_DIR= " + (dir / "bin" / "synthgen").string() + args + (dir / "a").string(), dir / "log.txt");
   EXPECT_EQ(missing.code, 1) << missing.out;
@@ -252,6 +252,40 @@ TEST(SceneAssimp, MissingTextureIsAnErrorUnlessAllowed) {
   ASSERT_FALSE(scene.materials.empty());
   for (const Material& m : scene.materials) EXPECT_EQ(m.base_color_texture, -1);
   EXPECT_TRUE(has_warning(scene, "missing.png"));
+}
+
+// The model's folder bounds what assimp may open (an OBJ's material library) and what a
+// material may name as its texture; an exporter's absolute path still finds the file beside
+// the model, as before.
+TEST(SceneAssimp, ReferencesOutsideTheModelsFolderAreRefused) {
+  TempDir root("assimp_outside");
+  const fs::path dir = root.path() / "scene", outside = root.path() / "outside";
+  fs::create_directories(dir);
+  fs::create_directories(outside);
+  const std::string triangle = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nusemtl m\nf 1/1 2/2 3/3\n";
+  write_text(outside / "m.mtl", "newmtl m\nKd 0.9 0.1 0.1\n");
+  fs::copy_file(kData / "corners.png", outside / "tex.png");
+  LoadOptions lifted;
+  lifted.allow_outside_references = true;
+
+  write_text(dir / "lib.obj", "mtllib ../outside/m.mtl\n" + triangle);
+  expect_load_error(dir / "lib.obj", "the model refers to '");
+  expect_load_error(dir / "lib.obj", "m.mtl', which is not inside the scene's folder");
+  const Scene lib = load_scene(dir / "lib.obj", lifted);
+  ASSERT_FALSE(lib.materials.empty());
+  EXPECT_TRUE(std::any_of(lib.materials.begin(), lib.materials.end(),
+                          [](const Material& m) { return m.base_color.x() > 5 * m.base_color.y(); }));
+
+  write_text(dir / "up.mtl", "newmtl m\nmap_Kd ../outside/tex.png\n");
+  write_text(dir / "up.obj", "mtllib up.mtl\n" + triangle);
+  expect_load_error(dir / "up.obj", "texture '../outside/tex.png': '../outside/tex.png' leaves the scene's folder");
+  EXPECT_EQ(load_scene(dir / "up.obj", lifted).textures.size(), 1u);
+
+  write_text(dir / "abs.mtl", "newmtl m\nmap_Kd " + (outside / "tex.png").string() + "\n");
+  write_text(dir / "abs.obj", "mtllib abs.mtl\n" + triangle);
+  expect_load_error(dir / "abs.obj", "the absolute path '" + (outside / "tex.png").string() + "'");
+  fs::copy_file(kData / "corners.png", dir / "tex.png");  // the file of that name beside the model
+  EXPECT_EQ(load_scene(dir / "abs.obj").textures.size(), 1u);
 }
 
 TEST(SceneAssimp, PlyVertexColoursAreSrgbConvertedToLinear) {

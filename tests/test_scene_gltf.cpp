@@ -589,6 +589,68 @@ TEST(SceneGltf, MaterialsTexturesAndSamplersAreRead) {
   EXPECT_EQ(t3.rgba, (std::vector<std::uint8_t>{90, 90, 90, 60}));
 }
 
+// A scene may name only files inside its folder: a buffer or an image outside it is refused
+// (and never read), whatever the spelling, unless LoadOptions::allow_outside_references is set.
+TEST(SceneGltf, ReferencesOutsideTheScenesFolderAreRefused) {
+  TempDir root("gltf_outside");
+  const fs::path scene_dir = root.path() / "scene", outside = root.path() / "outside";
+  fs::create_directories(scene_dir / "sub");
+  fs::create_directories(outside);
+  const GltfBuilder b = one_triangle();
+  write_bytes(outside / "data.bin", b.bin);
+  write_bytes(scene_dir / "sub" / "data.bin", b.bin);
+  fs::create_symlink(outside / "data.bin", scene_dir / "link.bin");
+  fs::create_directory_symlink(outside, scene_dir / "linkdir");
+  struct Case {
+    const char* stem;
+    std::string uri;
+    const char* reason;
+  };
+  const std::vector<Case> refused = {
+      {"dotdot", "../outside/data.bin", "leaves the scene's folder"},
+      {"encoded_dotdot", "%2E%2E/outside/data.bin", "leaves the scene's folder"},
+      {"deep_dotdot", "sub/../../outside/data.bin", "leaves the scene's folder"},
+      {"absolute", (outside / "data.bin").string(), "the absolute path"},
+      {"file_link", "link.bin", "symbolic link that leaves"},
+      {"dir_link", "linkdir/data.bin", "symbolic link that leaves"},
+  };
+  LoadOptions lifted;
+  lifted.allow_outside_references = true;
+  for (const Case& c : refused) {
+    SCOPED_TRACE(c.stem);
+    const fs::path path = scene_dir / (std::string(c.stem) + ".gltf");
+    write_text(path, b.with_buffer(c.uri).dump());
+    expect_load_error(path, c.reason);
+    expect_load_error(path, "buffer 0");
+    expect_load_error(path, "--allow-outside-references");
+    EXPECT_EQ(load_scene(path, lifted).triangle_count(), 1u);  // the same file, with the rule lifted
+  }
+  // Inside the folder, '..' that stays inside is fine.
+  const fs::path inside = scene_dir / "inside.gltf";
+  write_text(inside, b.with_buffer("sub/../sub/data.bin").dump());
+  EXPECT_EQ(load_scene(inside).triangle_count(), 1u);
+
+  // An image outside is refused too: an error, or with --allow-missing-textures a dropped
+  // texture whose warning says why (the file is not read either way).
+  write_bytes(outside / "tex.png", encode_png(1, 1, 3, 8, {10, 20, 30}));
+  GltfBuilder t = one_triangle();
+  t.push("images", {{"uri", "../outside/tex.png"}});
+  t.push("textures", {{"source", 0}});
+  t.push("materials", {{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}});
+  t.doc["meshes"][0]["primitives"][0]["material"] = 0;
+  const fs::path textured = t.write_gltf(scene_dir, "textured");
+  expect_load_error(textured, "leaves the scene's folder");
+  expect_load_error(textured, "image 0");
+  LoadOptions drop;
+  drop.allow_missing_textures = true;
+  const Scene dropped = load_scene(textured, drop);
+  EXPECT_EQ(dropped.materials[0].base_color_texture, -1);
+  EXPECT_TRUE(has_warning(dropped, "leaves the scene's folder"));
+  const Scene read = load_scene(textured, lifted);
+  ASSERT_EQ(read.textures.size(), 1u);
+  EXPECT_EQ(read.textures[0].rgba[0], 10);
+}
+
 TEST(SceneGltf, MissingOrBrokenImagesFailUnlessAllowed) {
   TempDir dir("gltf_missing_image");
   struct Case {

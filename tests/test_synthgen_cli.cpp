@@ -169,6 +169,24 @@ TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
   (void)only_logs;
 }
 
+// A scene that names a file outside its folder is refused (exit 1, the file named, nothing
+// written); --allow-outside-references renders it and says so in dataset.json.
+TEST(Synthgen, SceneFilesOutsideTheScenesFolderNeedTheFlag) {
+  test::TempDir dir("sg_outside");
+  fs::create_directories(dir / "scene");
+  std::ofstream(dir / "m.mtl") << "newmtl m\nKd 0.5 0.5 0.5\n";
+  std::ofstream(dir / "scene" / "quad.obj") << "mtllib ../m.mtl\nv -1 -1 0\nv 1 -1 0\nv 1 1 0\nv -1 1 0\nusemtl m\nf 1 2 3 4\n";
+  const std::string common = (dir / "scene" / "quad.obj").string() + " --views 2 --width 32 --height 24 -q ";
+  const RunResult refused = run(common + "-o " + (dir / "out").string(), dir.path());
+  EXPECT_EQ(refused.code, 1) << refused.out;
+  EXPECT_NE(refused.out.find((dir / "scene" / "quad.obj").string()), std::string::npos) << refused.out;
+  EXPECT_NE(refused.out.find("m.mtl', which is not inside the scene's folder"), std::string::npos) << refused.out;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  ASSERT_EQ(run(common + "--allow-outside-references -o " + (dir / "out").string(), dir.path()).code, 0);
+  std::ifstream in(dir / "out" / "dataset.json");
+  EXPECT_TRUE(nlohmann::json::parse(in)["scene"]["allow_outside_references"].get<bool>());
+}
+
 // An existing output is refused without --overwrite; with it, only an empty folder or a dataset
 // synthgen wrote that holds nothing else is replaced. Anything else is refused (exit 1) naming a
 // file it would have destroyed, and nothing is written or deleted.

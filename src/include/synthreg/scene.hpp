@@ -73,6 +73,8 @@ struct LoadOptions {
   /// A texture that cannot be found or decoded is an error unless this is set; then the
   /// material keeps its base colour and Scene::warnings says which texture was dropped.
   bool allow_missing_textures = false;
+  /// Lifts the rule that a scene may name only files inside its folder (scene_references.hpp).
+  bool allow_outside_references = false;
 };
 
 /// Loads a scene: .gltf / .glb through tinygltf, every other format through assimp.
