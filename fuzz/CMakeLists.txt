@@ -13,7 +13,7 @@ synthreg_warnings(synthreg_fuzz_targets)
 
 if(SYNTHREG_BUILD_FUZZERS)
   set(SYNTHREG_FUZZ_TARGETS dataset_json pose_tum pose_log trajectory estimates_csv pairwise_log fontana_results
-                            problems_csv pairs_csv ply scan_ply rig_file scene_gltf scene_obj)
+                            problems_csv pairs_csv ply scan_ply rig_file scene_gltf scene_obj scene_ply)
   foreach(target ${SYNTHREG_FUZZ_TARGETS})
     add_executable(fuzz_${target} fuzz_main.cpp)
     target_compile_definitions(fuzz_${target} PRIVATE SYNTHREG_FUZZ_ENTRY=fuzz_${target})

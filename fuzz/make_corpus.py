@@ -144,6 +144,20 @@ def main():
         if os.path.exists(src):
             put("scene_obj", name, open(src, "rb").read())
 
+    # PLY meshes: a quad in each body format, and assimp's small test models when installed.
+    head = ("ply\nformat %s 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+            "element face 1\nproperty list uchar int vertex_indices\nend_header\n")
+    quad = [(0, 0, 0, 255, 0, 0), (1, 0, 0, 0, 255, 0), (1, 1, 0, 0, 0, 255), (0, 1, 0, 9, 9, 9)]
+    put("scene_ply", "quad_ascii.ply", head % "ascii" + "".join("%g %g %g %d %d %d\n" % v for v in quad) + "4 0 1 2 3\n")
+    for fmt, order in (("binary_little_endian", "<"), ("binary_big_endian", ">")):
+        body = b"".join(struct.pack(order + "fffBBB", *v) for v in quad) + struct.pack(order + "Biiii", 4, 0, 1, 2, 3)
+        put("scene_ply", "quad_%s.ply" % fmt, (head % fmt).encode() + body)
+    for name in ("cube.ply", "cube_binary.ply", "cube_uv.ply", "float-color.ply"):
+        src = os.path.join("/usr/share/assimp/models/PLY", name)
+        if os.path.exists(src):
+            put("scene_ply", name, open(src, "rb").read())
+
 
 if __name__ == "__main__":
     main()

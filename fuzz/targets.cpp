@@ -166,6 +166,11 @@ int fuzz_scene_gltf(const std::uint8_t* data, std::size_t size) {
   return run([&] { (void)load_scene(path); });
 }
 
+int fuzz_scene_ply(const std::uint8_t* data, std::size_t size) {
+  const fs::path path = scratch().write("scene.ply", data, size);
+  return run([&] { (void)load_scene(path); });
+}
+
 int fuzz_scene_obj(const std::uint8_t* data, std::size_t size) {
   const fs::path path = scratch().write("scene.obj", data, size);
   return run([&] { (void)load_scene(path); });
@@ -180,6 +185,7 @@ const std::vector<Target>& targets() {
       {"pairs_csv", fuzz_pairs_csv},         {"ply", fuzz_ply},
       {"scan_ply", fuzz_scan_ply},           {"rig_file", fuzz_rig_file},
       {"scene_gltf", fuzz_scene_gltf},       {"scene_obj", fuzz_scene_obj},
+      {"scene_ply", fuzz_scene_ply},
   };
   return all;
 }

@@ -38,6 +38,7 @@ int fuzz_rig_file(const std::uint8_t* data, std::size_t size);
 int fuzz_scene_gltf(const std::uint8_t* data, std::size_t size);
 /// load_scene of an .obj: assimp, then our conversion and Scene::validate.
 int fuzz_scene_obj(const std::uint8_t* data, std::size_t size);
+int fuzz_scene_ply(const std::uint8_t* data, std::size_t size);        ///< load_scene: .ply meshes (src/scene_ply.cpp)
 
 /// Every target, in the order scripts/fuzz runs them.
 [[nodiscard]] const std::vector<Target>& targets();

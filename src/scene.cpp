@@ -96,7 +96,9 @@ Scene load_scene(const std::filesystem::path& path, const LoadOptions& options) 
     throw file_error(path.string(), "", "no such file");
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  Scene scene = (ext == ".gltf" || ext == ".glb") ? load_gltf(path, options) : load_with_assimp(path, options);
+  Scene scene = ext == ".gltf" || ext == ".glb" ? load_gltf(path, options)
+                : ext == ".ply"                 ? load_ply(path, options)
+                                                : load_with_assimp(path, options);
   scene.source = path;
   scene.validate(path.string());
   return scene;

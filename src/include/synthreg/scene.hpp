@@ -77,10 +77,13 @@ struct LoadOptions {
   bool allow_outside_references = false;
 };
 
-/// Loads a scene: .gltf / .glb through tinygltf, every other format through assimp.
+/// Loads a scene: .gltf / .glb through tinygltf, .ply by load_ply, every other format through assimp.
 /// Throws synthreg::Error naming the file and the element on any invalid input.
 [[nodiscard]] Scene load_scene(const std::filesystem::path& path, const LoadOptions& options = {});
 [[nodiscard]] Scene load_gltf(const std::filesystem::path& path, const LoadOptions& options = {});
 [[nodiscard]] Scene load_with_assimp(const std::filesystem::path& path, const LoadOptions& options = {});
+/// PLY meshes (ASCII, binary little- and big-endian; any index type; polygons as fans), memory-
+/// mapped and read in one pass; a PLY that names a texture goes to load_with_assimp.
+[[nodiscard]] Scene load_ply(const std::filesystem::path& path, const LoadOptions& options = {});
 
 }  // namespace synthreg
