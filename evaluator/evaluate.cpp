@@ -14,7 +14,9 @@
 #include <utility>
 
 #include "synthreg/dataset.hpp"
+#include "synthreg/dataset_identity.hpp"
 #include "synthreg/error.hpp"
+#include "synthreg/problem_selection.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/eval/cloud_metrics.hpp"
 #include "synthreg/eval/pose_metrics.hpp"
@@ -42,7 +44,43 @@ struct DatasetContext {
   std::optional<std::vector<Vec3d>> surface;  ///< the exact surface in the world frame, built on first use
   std::optional<std::vector<std::vector<float>>> exact_depths;  ///< every view's exact depth (--depth-overlap), on first use
   std::map<std::size_t, std::vector<std::uint8_t>> seen;        ///< per view: pixels another view sees, on first use
+  std::optional<DatasetIdentity> identity;                      ///< its files' hashes, on first use
 };
+
+/// Why results recorded with `info` are not results for the dataset at `root`, or empty. With
+/// the identity regrun records, any copy or move whose files hash the same is that dataset;
+/// without one (older or outside results), a recorded sha256 of dataset.json, else the path.
+std::string dataset_mismatch(DatasetContext& ctx, const MethodInfo& info, const fs::path& root, const EvalOptions& options) {
+  if (info.identity) {
+    if (!ctx.identity) ctx.identity = dataset_identity(ctx.dataset);
+    const std::string file = info.identity->first_difference(*ctx.identity);
+    if (file.empty()) return {};
+    return "results for a different dataset: " + file + " is not the same in " + root.string() +
+           " as in the dataset the results were run on (" + info.dataset.string() + "; method.json's dataset.identity)";
+  }
+  if (!info.dataset_sha256.empty() && info.dataset_sha256 != ctx.record.sha256)
+    return "results for a different dataset: method.json's dataset sha256 " + info.dataset_sha256 + " is not the sha256 of " +
+           (root / "dataset.json").string() + " (" + ctx.record.sha256 + ")";
+  if (info.dataset_sha256.empty() && !info.dataset.empty() && !options.dataset.empty() &&
+      fs::weakly_canonical(info.dataset) != fs::weakly_canonical(options.dataset))
+    return "results for a different dataset: method.json names " + info.dataset.string() + ", --dataset is " + options.dataset.string() +
+           " (record dataset.sha256 in method.json to match copies)";
+  return {};
+}
+
+/// The problems a results folder is scored over, as indices into ctx.problems: regeval's
+/// --problems, else the selection and shard method.json records, else all of them. Ids of the
+/// selection the dataset lacks are returned in `absent`.
+std::vector<std::size_t> problem_scope(const DatasetContext& ctx, const MethodInfo& info, const EvalOptions& options,
+                                       std::vector<std::uint64_t>& absent) {
+  const bool own = !options.problems.empty();
+  const std::vector<Problem> chosen =
+      select_problems(ctx.problems, own ? options.problems : info.selection, own ? std::nullopt : info.shard, &absent);
+  std::vector<std::size_t> scope;
+  scope.reserve(chosen.size());
+  for (const Problem& p : chosen) scope.push_back(ctx.problem_index.at(p.id));
+  return scope;
+}
 
 // The pixels of `view` another view of the dataset also sees (--depth-overlap), once per view
 // for all methods.
@@ -260,19 +298,17 @@ Evaluation evaluate(const EvalOptions& options) {
       continue;
     }
     m.dataset = ctx->record.name;
-    if (!info.dataset_sha256.empty() && info.dataset_sha256 != ctx->record.sha256) {
-      skip("dataset_mismatch", method_json,
-           "results for a different dataset: method.json's dataset sha256 " + info.dataset_sha256 + " is not the sha256 of " +
-               (root / "dataset.json").string() + " (" + ctx->record.sha256 + ")");
+    if (const std::string why = dataset_mismatch(*ctx, info, root, options); !why.empty()) {
+      skip("dataset_mismatch", method_json, why);
       continue;
     }
-    if (info.dataset_sha256.empty() && !info.dataset.empty() && !options.dataset.empty() &&
-        fs::weakly_canonical(info.dataset) != fs::weakly_canonical(options.dataset)) {
-      skip("dataset_mismatch", method_json,
-           "results for a different dataset: method.json names " + info.dataset.string() + ", --dataset is " + options.dataset.string() +
-               " (record dataset.sha256 in method.json to match copies)");
-      continue;
-    }
+    std::vector<std::uint64_t> not_problems;
+    const std::vector<std::size_t> scope = problem_scope(*ctx, info, options, not_problems);
+    m.problems_run = scope.size();
+    m.problems_total = ctx->problems.size();
+    for (const std::uint64_t id : not_problems)
+      issue("unknown_id", options.problems.empty() ? method_json : options.results,
+            "problem " + std::to_string(id) + " of the selection is not a problem of dataset " + ctx->record.name);
 
     // Pairwise estimates, from every format the folder holds; the first row for an id wins.
     std::map<std::uint64_t, Candidate> by_id;
@@ -356,10 +392,10 @@ Evaluation evaluate(const EvalOptions& options) {
         continue;
       }
       const std::size_t first = ev.rows.size();
-      ev.rows.resize(first + ctx->problems.size());
-      tbb::parallel_for(std::size_t{0}, ctx->problems.size(), [&](std::size_t k) {
+      ev.rows.resize(first + scope.size());
+      tbb::parallel_for(std::size_t{0}, scope.size(), [&](std::size_t k) {
         check_interrupted();
-        const Problem& p = ctx->problems[k];
+        const Problem& p = ctx->problems[scope[k]];
         ProblemRow& row = ev.rows[first + k];
         row.method = name, row.dataset = ctx->record.name, row.scene = ctx->record.scene, row.sensor = ctx->record.sensor;
         row.id = p.id, row.source = p.source, row.target = p.target;
@@ -420,9 +456,9 @@ Evaluation evaluate(const EvalOptions& options) {
         if (ev.rows[k].status == "invalid_output" && ev.rows[k].reason.starts_with("estimate: "))
           issue("broken_row", m.folder, "problem " + std::to_string(ev.rows[k].id) + ": " + ev.rows[k].reason);
       }
-      if (missing) issue("missing_rows", m.folder, std::to_string(missing) + " of " + std::to_string(ctx->problems.size()) + " problems have no result row", missing);
+      if (missing) issue("missing_rows", m.folder, std::to_string(missing) + " of " + std::to_string(scope.size()) + " problems have no result row", missing);
       if (repaired) issue("repaired", m.folder, std::to_string(repaired) + " estimates were re-orthonormalised (small rotation defect)", repaired);
-      scored_something = scored_something || missing < ctx->problems.size();
+      scored_something = scored_something || missing < scope.size();
     }
 
     // Multi-view trajectory.

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "synthreg/problem_selection.hpp"
 #include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/interrupt.hpp"
@@ -116,6 +117,10 @@ int main(int argc, char** argv) {
   app.add_option("--overlap-bin", sopt.overlap_bin, "Width of the overlap groups")->capture_default_str();
   app.add_option("--rotation-bin", sopt.rotation_bin, "Width of the initial-rotation groups, degrees")->capture_default_str();
   app.add_option("-j,--threads", opt.threads, "Threads (0 = all cores); never changes the output")->capture_default_str();
+  std::string problems;
+  app.add_option("--problems", problems,
+                 "Score only these problem ids (\"0-3,7\"); default: the problems each method.json says were run (its --problems "
+                 "and --shard), rates over those");
   app.add_flag("--overwrite", overwrite,
                "Replace an existing report folder (atomically, once the new one is complete): only an empty folder or a report regeval "
                "wrote, holding nothing but regeval's files (docs/evaluation.md)");
@@ -148,6 +153,12 @@ int main(int argc, char** argv) {
                 << "(regrun " << folder << " -o results) and score the results (regeval results)\n";
       return 2;
     }
+  try {
+    if (!problems.empty()) opt.problems = synthreg::parse_problem_selection(problems);
+  } catch (const synthreg::Error& e) {
+    std::cerr << "regeval: " << e.what() << "\n";
+    return 2;
+  }
   opt.alignment = alignment == "anchor" ? synthreg::eval::Alignment::anchor : synthreg::eval::Alignment::umeyama_se3;
   opt.failed_as_initial = failed_as == "initial";
 

@@ -58,10 +58,23 @@ std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummar
          "° (strict). Recall: exact RMSE over the ground-truth correspondences < " + fmt(o.recall_rmse_m, "%g") +
          " m. Statistics \"all\" are over the scored rows (failed/missing rows are " + (o.failed_as_initial ? "scored as the initial guess" : "NaN and left out") +
          "); success rates are over every problem.\n\n";
+  // A folder of a partial run (regrun --problems, a shard, regeval --problems) is scored over the
+  // problems it ran; say so, since its rates are then over those alone.
+  bool partial = false;
+  for (const MethodRecord& m : ev.methods)
+    if (m.scored && m.problems_run < m.problems_total) {
+      out += "- " + cell_text(m.name) + " on " + cell_text(m.dataset) + ": " + std::to_string(m.problems_run) + " of " +
+             std::to_string(m.problems_total) + " problems run; its rates are over those " + std::to_string(m.problems_run) +
+             " (a missing result among them counts as a failure)\n";
+      partial = true;
+    }
+  if (partial) out += "\n";
+  const std::string success_title = "Success rate (%), rte < " + fmt(o.success_rte_m, "%g") + " m and rre < " + fmt(o.success_rre_deg, "%g") + "°";
+  const std::string recall_title = "Registration recall (%), RMSE < " + fmt(o.recall_rmse_m, "%g") + " m";
   if (!summaries.empty()) {
     out += "## Pairwise registration\n\n";
-    out += table("Success rate (%)", summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.success_rate, "%.1f"); });
-    out += table("Registration recall (%)", summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate, "%.1f"); });
+    out += table(success_title, summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.success_rate, "%.1f"); });
+    out += table(recall_title, summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate, "%.1f"); });
     if (ev.options.threedmatch_compat)
       out += table("Registration recall, 3DMatch .info approximation (%) (--3dmatch-compat; underestimates rotation errors, docs/evaluation.md)", summaries,
                    methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate_3dmatch, "%.1f"); });

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "synthreg/error.hpp"
+#include "synthreg/problem_selection.hpp"
 #include "synthreg/pose_io.hpp"
 
 namespace synthreg::eval {
@@ -211,6 +212,23 @@ MethodInfo read_method_json(const fs::path& path) {
       throw Error(path.string() + ": field 'dataset' is neither a path nor an object {path, sha256}");
     }
     if (!p.empty()) m.dataset = fs::path(p).is_absolute() ? fs::path(p) : path.parent_path() / p;
+    if (d.is_object() && d.contains("identity")) m.identity = DatasetIdentity::from_json(d["identity"], path.string() + ": field 'dataset.identity'");
+  }
+  if (j.contains("problems")) {
+    if (!j["problems"].is_string()) throw Error(path.string() + ": field 'problems' must be \"all\" or a selection like \"0-3,7\"");
+    const std::string text = j["problems"].get<std::string>();
+    if (text != "all") m.selection = parse_problem_selection(text, path.string() + ": field 'problems'");
+  }
+  if (j.contains("shard")) {
+    const nlohmann::json& s = j["shard"];
+    const auto whole = [&](const char* key) {
+      if (!s.is_object() || !s.contains(key) || !s[key].is_number_unsigned())
+        throw Error(path.string() + ": field 'shard." + key + "' must be a whole number");
+      return s[key].get<std::size_t>();
+    };
+    Shard shard{whole("index"), whole("count")};
+    if (shard.count == 0 || shard.index >= shard.count) throw Error(path.string() + ": field 'shard' must have 0 <= index < count");
+    m.shard = shard;
   }
   return m;
 }

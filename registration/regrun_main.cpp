@@ -31,6 +31,8 @@
 #include "synthreg/output_folder.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/pose_io.hpp"
+#include "synthreg/dataset_identity.hpp"
+#include "synthreg/problem_selection.hpp"
 #include "synthreg/problems_io.hpp"
 #include "synthreg/registration/cloud_from_view.hpp"
 #include "synthreg/registration/depth_refine.hpp"
@@ -46,32 +48,6 @@ using namespace synthreg;
 using namespace synthreg::reg;
 
 namespace {
-
-/// "1,4-7,10" → the ids; throws synthreg::Error on a malformed list.
-std::set<std::uint64_t> parse_selection(const std::string& text) {
-  std::set<std::uint64_t> ids;
-  std::size_t pos = 0;
-  const auto number = [&](const std::string& s) -> std::uint64_t {
-    if (s.empty() || s.find_first_not_of("0123456789") != std::string::npos || s.size() > 18)
-      throw Error("--problems: '" + s + "' is not a problem id");
-    return std::stoull(s);
-  };
-  while (pos <= text.size()) {
-    const std::size_t comma = std::min(text.find(',', pos), text.size());
-    const std::string item = text.substr(pos, comma - pos);
-    const std::size_t dash = item.find('-');
-    if (dash == std::string::npos) {
-      ids.insert(number(item));
-    } else {
-      const std::uint64_t lo = number(item.substr(0, dash)), hi = number(item.substr(dash + 1));
-      if (hi < lo) throw Error("--problems: range '" + item + "' is empty");
-      if (hi - lo > 10'000'000) throw Error("--problems: range '" + item + "' is too large");
-      for (std::uint64_t i = lo; i <= hi; ++i) ids.insert(i);
-    }
-    pos = comma + 1;
-  }
-  return ids;
-}
 
 std::string json_text(const nlohmann::json& j) { return j.dump(2) + "\n"; }
 
@@ -204,6 +180,9 @@ nlohmann::json comparable(const nlohmann::json& meta, bool multiview, bool refin
   nlohmann::json k = nlohmann::json::object();
   for (const char* f : {"name", "version", "tool", "parameters", "preprocess", "needs", "dataset", "problems", "problem_count", "timeout_s"})
     k[f] = meta.contains(f) ? meta[f] : nlohmann::json();
+  // The identity's own hashes of dataset.json and problems.csv are in the key already (below);
+  // leaving it out keeps runs journaled before it was recorded resumable.
+  if (k["dataset"].is_object()) k["dataset"].erase("identity");
   if (meta.contains("shard")) k["shard"] = meta["shard"];  // --shard I/N: only in sharded runs' keys
   k["multiview"] = multiview;
   k["refine_depth"] = refine_depth;
@@ -409,7 +388,7 @@ int main(int argc, char** argv) {
         throw Error("--param '" + p + "': method '" + method + "' is not in --methods");
       params[method][p.substr(dot + 1, eq - dot - 1)] = p.substr(eq + 1);
     }
-    if (!opt.problems.empty()) selection = parse_selection(opt.problems);
+    if (!opt.problems.empty()) selection = parse_problem_selection(opt.problems);
     if (opt.shard_count > 0 && opt.shard.empty()) throw Error("--shard-count needs --shard auto");
     if (!opt.shard.empty()) {
       shard = parse_shard(opt.shard, opt.shard_count);
@@ -432,32 +411,23 @@ int main(int argc, char** argv) {
     }
 
     const Dataset ds = open_dataset(opt.dataset);  // image or scan dataset
+    const DatasetIdentity identity = dataset_identity(ds);  // method.json: results travel with it
     // problems.csv as written, without the reader's view check: a problem naming a view that
     // does not exist becomes that problem's failed status, not an error of the whole run.
     const fs::path problems_csv = ds.root / "problems.csv";
     std::vector<Problem> problems;
     if (fs::exists(problems_csv)) problems = read_problems_csv(problems_csv);
     if (!selection.empty()) {
-      std::set<std::uint64_t> present;
-      std::vector<Problem> chosen;
-      for (const Problem& p : problems)
-        if (selection.count(p.id)) {
-          chosen.push_back(p);
-          present.insert(p.id);
-        }
-      for (const std::uint64_t id : selection)
-        if (!present.count(id)) throw Error("--problems: problem " + std::to_string(id) + " is not in problems.csv");
-      problems = std::move(chosen);
+      std::vector<std::uint64_t> absent;
+      problems = select_problems(problems, selection, std::nullopt, &absent);
+      if (!absent.empty()) throw Error("--problems: problem " + std::to_string(absent.front()) + " is not in problems.csv");
     }
     if (problems.empty() && !opt.multiview && !opt.refine_depth)
       throw Error((ds.root / "problems.csv").string() + ": no problems to run");
     // A shard runs the positions p % N == I of the problem list; `regeval merge` interleaves them back.
     const std::size_t all_problems = problems.size();
     if (shard) {
-      std::vector<Problem> mine;
-      for (std::size_t pi = 0; pi < problems.size(); ++pi)
-        if (shard->holds(pi)) mine.push_back(problems[pi]);
-      problems = std::move(mine);
+      problems = select_problems(problems, {}, shard);
     }
 
     // What each method's method.json says about the run, and the key --resume compares: the
@@ -481,7 +451,8 @@ int main(int argc, char** argv) {
                        {"dataset",
                         {{"path", fs::absolute(opt.dataset).lexically_normal().string()},
                          {"scene_sha256", ds.scene_sha256},
-                         {"sensor", ds.sensor}}},
+                         {"sensor", ds.sensor},
+                         {"identity", identity.to_json()}}},
                        {"problems", opt.problems.empty() ? std::string("all") : opt.problems},
                        {"problem_count", problems.size()},
                        {"timeout_s", opt.timeout_s},

@@ -17,6 +17,7 @@
 #include "synthreg/pose_io.hpp"
 #include "synthreg/problems_io.hpp"
 #include "synthreg/results_io.hpp"
+#include "synthreg/sha256.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;
@@ -200,6 +201,55 @@ TEST(Regrun, SelectionTimeoutMultiviewAndDepth) {
     EXPECT_EQ(img.height, ds.intrinsics.height);
     EXPECT_EQ(img.channels, 1);
   }
+}
+
+// Results travel (issue 25): regrun records the dataset's identity, so regeval scores them
+// against a moved copy; an edited problems.csv is named as the difference. A partial run is
+// scored over the problems it ran, and the summary says so and shows the thresholds.
+TEST(Regrun, ResultsTravelWithTheDatasetAndPartialRunsAreScoredOverWhatRan) {
+  test::TempDir dir("regrun_travel");
+  fs::copy(dataset(), dir / "copy", fs::copy_options::recursive);
+  const std::size_t total = read_problems_csv(dir / "copy" / "problems.csv").size();
+  ASSERT_GT(total, 4u);
+  ASSERT_EQ(regrun((dir / "copy").string() + " --methods icp_p2l --problems 0-3 -q -o " + (dir / "res").string(), dir.path()).code, 0);
+  const nlohmann::json meta = nlohmann::json::parse(test::read_text(dir / "res" / "icp_p2l" / "method.json"));
+  EXPECT_EQ(meta["dataset"]["identity"]["problems.csv"].get<std::string>(), sha256_file(dir / "copy" / "problems.csv"));
+  EXPECT_EQ(meta["dataset"]["identity"]["gt/depth/000000.exr"].get<std::string>(), sha256_file(dir / "copy" / "gt/depth/000000.exr"));
+  fs::rename(dir / "copy", dir / "moved");  // the path method.json names is gone
+
+  const std::string regeval = std::string(SYNTHREG_REGEVAL) + " " + (dir / "res").string() + " --dataset " + (dir / "moved").string();
+  RunResult r = run_command(regeval + " -q -o " + (dir / "rep").string(), dir / "regeval.log");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::vector<test::CsvRow> rows = test::read_csv(dir / "rep" / "per_problem.csv");
+  ASSERT_EQ(rows.size(), 4u);  // the run problems only, not the other total - 4
+  std::size_t successes = 0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    EXPECT_EQ(rows[k].at("id"), std::to_string(k));
+    successes += rows[k].at("success") == "1";
+  }
+  bool found = false;
+  for (const test::CsvRow& g : test::read_csv(dir / "rep" / "summary.csv"))
+    if (g.at("group_by") == "all") {
+      EXPECT_NEAR(std::stod(g.at("success_rate")), static_cast<double>(successes) / 4.0, 1e-12);
+      EXPECT_EQ(g.at("n"), "4");
+      found = true;
+    }
+  EXPECT_TRUE(found);
+  const std::string summary = test::read_text(dir / "rep" / "summary.md");
+  EXPECT_NE(summary.find("icp_p2l on moved: 4 of " + std::to_string(total) + " problems run"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("Success rate (%), rte < 0.6 m and rre < 10°"), std::string::npos) << summary;
+  EXPECT_NE(summary.find("Registration recall (%), RMSE < 0.2 m"), std::string::npos) << summary;
+
+  // regeval --problems narrows it further.
+  r = run_command(regeval + " --problems 1,3 -q -o " + (dir / "rep13").string(), dir / "regeval.log");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(test::read_csv(dir / "rep13" / "per_problem.csv").size(), 2u);
+
+  // An edited problems.csv is another dataset, and the message names the file.
+  std::ofstream(dir / "moved" / "problems.csv", std::ios::app) << "\n";
+  r = run_command(regeval + " -q -o " + (dir / "rep2").string(), dir / "regeval.log");
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("problems.csv is not the same in " + (dir / "moved").string()), std::string::npos) << r.out;
 }
 
 TEST(Regrun, BadInputGivesStatusesOrErrors) {

@@ -2,6 +2,7 @@
 // regeval's evaluation: reads results/<method>/ folders (DESIGN.md "Problems and results"),
 // the dataset each ran on, and scores every output against the exact ground truth.
 // docs/evaluation.md defines every quantity here.
+#include <set>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
@@ -33,6 +34,7 @@ struct EvalOptions {
   bool threedmatch_compat = false;         ///< also the 3DMatch .info approximation of the RMSE and its recall (p <= recall², non-strict)
   bool failed_as_initial = false;          ///< errors of failed rows: the initial guess's (Fontana) instead of NaN
   int threads = 0;                         ///< 0: all cores
+  std::set<std::uint64_t> problems;        ///< --problems: score these ids; empty: what method.json says was run
 };
 
 /// Errors of one transform against the truth.
@@ -98,6 +100,8 @@ struct MethodRecord {
   std::string reason;               ///< why it was not scored
   std::vector<std::string> inputs;  ///< files read
   std::vector<IterationRecord> iterations;
+  std::size_t problems_run = 0;     ///< problems the folder is scored over (its run's selection and shard)
+  std::size_t problems_total = 0;   ///< problems of the dataset
 };
 
 struct DatasetRecord {

@@ -2,6 +2,11 @@
 // Readers for the other result formats regeval accepts (docs/evaluation.md "Inputs"), all
 // tolerant in the sense of DESIGN.md: a broken entry becomes an issue or an invalid_output
 // row with its reason. estimates.csv and iterations.csv are read by synthreg/results_io.hpp.
+#include <optional>
+#include <set>
+
+#include "synthreg/dataset_identity.hpp"
+#include "synthreg/shard.hpp"
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -58,6 +63,9 @@ struct MethodInfo {
   std::filesystem::path dataset;      ///< resolved against the method folder; empty if not given
   std::string dataset_sha256;         ///< sha256 of the dataset's dataset.json, if given
   double depth_scale = 0;             ///< PNG units per metre of depth/*.png, 0 = the dataset's
+  std::optional<DatasetIdentity> identity;  ///< dataset.identity: the hashes regrun recorded
+  std::set<std::uint64_t> selection;  ///< `problems`: the ids regrun was asked for; empty = all
+  std::optional<Shard> shard;         ///< `shard`: the slice of the selection this folder holds
 };
 /// Throws synthreg::Error naming the file and field.
 [[nodiscard]] MethodInfo read_method_json(const std::filesystem::path& path);
