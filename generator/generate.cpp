@@ -25,6 +25,7 @@
 #include "synthreg/interrupt.hpp"
 #include "synthreg/noise/lidar.hpp"
 #include "synthreg/output_folder.hpp"
+#include "synthreg/pbr.hpp"
 #include "synthreg/pose_io.hpp"
 #include "synthreg/scan_ply.hpp"
 #include "synthreg/sha256.hpp"
@@ -761,6 +762,39 @@ std::size_t write_scan_dataset_tail(const fs::path& tmp, ScanDatasetParts parts,
 
 namespace {
 
+// What `--shading pbr` lit the scene with (synthreg/pbr.hpp; docs/dataset_format.md).
+nlohmann::json pbr_shading_json(const Scene& scene, const LambertLights& defaults) {
+  const PbrLights lit = pbr_lights(scene, defaults);
+  const auto vec = [](const auto& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); };
+  nlohmann::json lights = nlohmann::json::array();
+  for (std::size_t i = 0; i < lit.lights.size(); ++i) {
+    const ShadingLight& s = lit.lights[i];
+    nlohmann::json j;
+    if (lit.from_scene) {
+      const Light& l = scene.lights[i];
+      const char* type = l.type == LightType::kDirectional ? "directional" : l.type == LightType::kPoint ? "point" : "spot";
+      j = {{"name", l.name}, {"type", type}, {"color", vec(l.color)}, {"intensity", l.intensity}};
+      if (l.type != LightType::kDirectional) j["position"] = vec(l.position);
+      if (l.type != LightType::kPoint) j["direction"] = vec(l.direction);
+      if (l.range > 0.f) j["range"] = l.range;
+      if (l.type == LightType::kSpot) {
+        j["inner_cone_angle"] = l.inner_cone;
+        j["outer_cone_angle"] = l.outer_cone;
+      }
+    } else {
+      j = {{"name", i == 0 ? "key" : "fill"}, {"type", "directional"}, {"color", {1, 1, 1}},
+           {"intensity", s.intensity.x()}, {"direction", vec(-s.to_light)}};
+    }
+    lights.push_back(std::move(j));
+  }
+  return {{"brdf", "glTF 2.0 Appendix B metallic-roughness: GGX D, height-correlated Smith V, Schlick F, Lambert diffuse"},
+          {"shadows", "one occlusion ray per light and pixel"},
+          {"lights_from", lit.from_scene ? "scene (KHR_lights_punctual)" : "default (the Lambert lights, illuminance pi * intensity)"},
+          {"ambient", lit.ambient},
+          {"unit", "colour = outgoing radiance, cd/m^2 per lux or candela of the lights"},
+          {"lights", std::move(lights)}};
+}
+
 // dataset.json of an image dataset, without "problems" and "views" (write_image_dataset_tail adds them).
 nlohmann::json image_manifest(const GenerateOptions& opt, const ColorCamera& color_camera, const Scene& scene,
                               const fs::path& scene_path, const std::string& scene_sha,
@@ -788,6 +822,7 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const ColorCamera& col
                          {"key_intensity", l.key_intensity},
                          {"fill_direction", {l.fill_direction.x(), l.fill_direction.y(), l.fill_direction.z()}},
                          {"fill_intensity", l.fill_intensity}};
+  if (opt.render.shading == Shading::kPbr) manifest["shading"]["pbr"] = pbr_shading_json(scene, l);
   manifest["depth_png"] = {{"scale", kDepthPngScale}, {"unit", "1/scale metres"}, {"holds", "z-depth"}, {"invalid", 0}};
   manifest["conventions"] = {{"pose", "camera-to-world T_world_camera, OpenCV camera axes (x right, y down, z forward)"},
                              {"pixel_center", opt.intrinsics.distortion.is_none()

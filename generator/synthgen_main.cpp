@@ -198,8 +198,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--color-param", color_params, "Colour camera parameter override key=value (repeatable)");
   app.add_flag("--color-raw", opt.color_raw, "Also write raw/NNNNNN.png: the colour camera's 16-bit DN before white balance and demosaic");
-  app.add_option("--shading", shading, "Colour model: lambert (fixed world lights + ambient) | albedo")
-      ->check(CLI::IsMember({"lambert", "albedo"}))
+  app.add_option("--shading", shading,
+                 "Colour model: lambert (fixed world lights + ambient) | albedo | pbr (glTF metallic-roughness BRDF, "
+                 "the scene's KHR_lights_punctual lights else the lambert lights, shadows; docs/sensors/color_camera.md)")
+      ->check(CLI::IsMember({"lambert", "albedo", "pbr"}))
       ->capture_default_str();
   std::vector<double> rot_range, trans_range;
   app.add_option("--protocol", opt.problems.protocol, "Registration problems: thesis (seed 003) | fontana | grid")

@@ -303,7 +303,7 @@ Document author_room() {
                             double metallic = 0.0) {
     return doc.add_material({name, srgb_to_linear(srgb), texture, metallic, roughness});
   };
-  const int m_floor = material("floor_oak", hex(0xFFFFFF), t_floor, 0.6);
+  const int m_floor = material("floor_oak", hex(0xFFFFFF), t_floor, 0.2);  // varnished: glossy under --shading pbr
   const int m_paper = material("wallpaper_floral", hex(0xFFFFFF), t_paper);
   const int m_lattice = material("wallpaper_lattice", hex(0xFFFFFF), t_lattice);
   const int m_paint_white = material("paint_warm_white", hex(0xF4EDE1), t_paint);

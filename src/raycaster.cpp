@@ -11,16 +11,25 @@
 #include <mutex>
 
 #include "synthreg/error.hpp"
+#include "synthreg/pbr.hpp"
 #include "synthreg/texture.hpp"
 
 namespace synthreg {
 
-const char* to_string(Shading shading) { return shading == Shading::kAlbedo ? "albedo" : "lambert"; }
+const char* to_string(Shading shading) {
+  switch (shading) {
+    case Shading::kAlbedo: return "albedo";
+    case Shading::kPbr: return "pbr";
+    case Shading::kLambert:
+    default: return "lambert";
+  }
+}
 
 Shading shading_from_string(const std::string& name) {
   if (name == "albedo") return Shading::kAlbedo;
   if (name == "lambert") return Shading::kLambert;
-  throw Error("unknown shading model '" + name + "' (known: albedo, lambert)");
+  if (name == "pbr") return Shading::kPbr;
+  throw Error("unknown shading model '" + name + "' (known: albedo, lambert, pbr)");
 }
 
 namespace {
@@ -61,11 +70,24 @@ struct UnitLights {
 
 // The camera-independent part of a pixel: what the surface point is and how it looks.
 struct SurfaceShade {
+  int material = -1;
   std::uint16_t instance = 0;
   Eigen::Vector2f uv{0.f, 0.f};
   Vec3f albedo = Vec3f::Zero();
   Vec3f color = Vec3f::Zero();
 };
+
+// A primary hit for pbr shading: where it is and how it was seen.
+struct PbrHit {
+  bool hit = false;
+  std::uint32_t geom = kNoHit, prim = kNoHit;
+  Resolved r;
+  Vec3d p = Vec3d::Zero();  // world frame hit point
+  Vec3d d = Vec3d::UnitZ(); // world frame ray direction (camera z = 1)
+  double dir_len = 1.0;     // |camera-frame direction|, range = t · dir_len
+};
+
+struct CameraRays;
 
 }  // namespace
 
@@ -91,8 +113,17 @@ struct RayCaster::Impl {
 
   void build();
   [[nodiscard]] Resolved resolve(const Vec3d& o, const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float t_embree) const;
+  [[nodiscard]] SurfaceShade surface_albedo(const Resolved& r, std::uint32_t geom, std::uint32_t prim) const;
   [[nodiscard]] SurfaceShade shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
                                            const RenderOptions& options) const;
+  void write_geometry(Frame& frame, std::size_t i, const Resolved& r, double dir_len, const Mat3d& R_camera_world,
+                      std::uint32_t geom, std::uint32_t prim, const SurfaceShade& surface) const;
+  // pbr (view-dependent) shading, with occlusion rays toward each light.
+  [[nodiscard]] PbrSurface pbr_surface(const PbrHit& hit, const SurfaceShade& s) const;
+  void shade_pixel_pbr(Frame& frame, std::size_t i, const PbrHit& hit, std::uint64_t visible, const Mat3d& R_camera_world,
+                       const RenderOptions& options, const PbrLights& lights) const;
+  void render_pbr_tile(Frame& frame, const CameraRays& cam, int tu, int tv, float near_clip, const RenderOptions& options,
+                       const PbrLights& lights, RTCIntersectContext& ctx) const;
   void shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len, const Mat3d& R_camera_world,
                    std::uint32_t geom, std::uint32_t prim, float t_embree, const RenderOptions& options) const;
   // kColorMeasurement on a mesh: the colour at Embree's float hit (barycentrics u, v of
@@ -215,8 +246,7 @@ Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t 
   return r;
 }
 
-SurfaceShade RayCaster::Impl::shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
-                                            const RenderOptions& options) const {
+SurfaceShade RayCaster::Impl::surface_albedo(const Resolved& r, std::uint32_t geom, std::uint32_t prim) const {
   SurfaceShade out;
   Vec4f base(1.f, 1.f, 1.f, 1.f);
   Eigen::Vector2f uv(0.f, 0.f);
@@ -243,8 +273,15 @@ SurfaceShade RayCaster::Impl::shade_surface(const Resolved& r, std::uint32_t geo
       base = base.cwiseProduct(sample_texture(scene.textures[static_cast<std::size_t>(mat.base_color_texture)], uv));
   }
   out.uv = uv;
-  const Vec3f albedo = base.head<3>().cwiseMax(0.f);
-  out.albedo = albedo;
+  out.material = material;
+  out.albedo = base.head<3>().cwiseMax(0.f);
+  return out;
+}
+
+SurfaceShade RayCaster::Impl::shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
+                                            const RenderOptions& options) const {
+  SurfaceShade out = surface_albedo(r, geom, prim);
+  const Vec3f albedo = out.albedo;
   if (options.shading == Shading::kAlbedo) {
     out.color = albedo;
   } else {
@@ -271,13 +308,17 @@ void RayCaster::Impl::shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, c
     frame.color[i] = shade_surface(r, geom, prim, options).color;
     return;
   }
+  write_geometry(frame, i, r, dir_len, R_camera_world, geom, prim, shade_surface(r, geom, prim, options));
+}
+
+void RayCaster::Impl::write_geometry(Frame& frame, std::size_t i, const Resolved& r, double dir_len, const Mat3d& R_camera_world,
+                                     std::uint32_t geom, std::uint32_t prim, const SurfaceShade& surface) const {
   frame.depth[i] = static_cast<float>(r.t);  // d has camera-frame z = 1, so t is the z-depth
   frame.range[i] = static_cast<float>(r.t * dir_len);
   frame.normal[i] = (R_camera_world * r.normal_world).normalized().cast<float>();
   frame.shading_normal[i] = (R_camera_world * r.shading_world).normalized().cast<float>();
   frame.geometry[i] = geom;
   frame.primitive[i] = prim;
-  const SurfaceShade surface = shade_surface(r, geom, prim, options);
   frame.instance[i] = surface.instance;
   frame.uv[i] = surface.uv;
   frame.albedo[i] = surface.albedo;
@@ -419,7 +460,154 @@ RTCRayHit single_ray(const Vec3d& o, const Vec3d& d, double t_near, double t_far
 
 int tile_count(int size) { return (size + kTile - 1) / kTile; }
 
+// Occlusion rays leave the surface this far (relative to the point's magnitude, at least 1 m)
+// along the geometric normal, so that a float ray does not hit its own surface.
+constexpr double kShadowOffset = 1e-4;
+
+// The occlusion ray toward a light, the same float ray in both paths. False when the light
+// cannot light the point (behind the surface, outside its cone or range): no ray is cast.
+bool shadow_ray(const PbrHit& hit, const ShadingLight& light, RTCRay& ray) {
+  const Incident in = incident(light, hit.p);
+  if (!(in.irradiance.maxCoeff() > 0.f) || !faces_light(hit.r.normal_world, hit.r.shading_world.cast<float>(), in.l))
+    return false;
+  const double offset = kShadowOffset * std::max(1.0, hit.p.cwiseAbs().maxCoeff());
+  const double t_far = std::isfinite(in.distance) ? in.distance - 2.0 * offset : in.distance;
+  if (!(t_far > 0.0)) return false;  // the light on the surface: it lights nothing
+  ray = single_ray(hit.p + offset * hit.r.normal_world, in.l, 0.0, t_far).ray;
+  return true;
+}
+
+void set_lane(RTCRay16& packet, int j, const RTCRay& one) {
+  packet.org_x[j] = one.org_x;
+  packet.org_y[j] = one.org_y;
+  packet.org_z[j] = one.org_z;
+  packet.dir_x[j] = one.dir_x;
+  packet.dir_y[j] = one.dir_y;
+  packet.dir_z[j] = one.dir_z;
+  packet.tnear[j] = one.tnear;
+  packet.tfar[j] = one.tfar;
+  packet.time[j] = 0.f;
+  packet.mask[j] = 0xFFFFFFFFu;
+  packet.id[j] = static_cast<unsigned>(j);
+  packet.flags[j] = 0;
+}
+
 }  // namespace
+
+PbrSurface RayCaster::Impl::pbr_surface(const PbrHit& hit, const SurfaceShade& s) const {
+  PbrSurface out;
+  out.base_color = s.albedo;
+  if (s.material < 0) return out;  // the default material: a rough white dielectric
+  const Material& mat = scene.materials[static_cast<std::size_t>(s.material)];
+  out.metallic = mat.metallic;
+  out.roughness = mat.roughness;
+  out.specular = mat.specular;
+  if (mat.metallic_roughness_texture < 0 || hit.geom == sphere_geometry) return out;
+  Eigen::Vector2f uv = s.uv;  // the base colour's set; another set is interpolated here
+  if (mat.metallic_roughness_texcoord != mat.texcoord) {
+    const Mesh& mesh = scene.meshes[hit.geom];
+    const auto& uvs = (mat.metallic_roughness_texcoord == 1 && !mesh.uv1.empty()) ? mesh.uv1 : mesh.uv0;
+    const std::uint32_t i0 = mesh.indices[3 * hit.prim], i1 = mesh.indices[3 * hit.prim + 1], i2 = mesh.indices[3 * hit.prim + 2];
+    const auto b1 = static_cast<float>(hit.r.b1), b2 = static_cast<float>(hit.r.b2), b0 = 1.f - b1 - b2;
+    uv = uvs.empty() ? Eigen::Vector2f(0.f, 0.f) : Eigen::Vector2f(b0 * uvs[i0] + b1 * uvs[i1] + b2 * uvs[i2]);
+  }
+  // glTF 2.0 §3.9.2: roughness in G, metalness in B, linear, multiplying the factors.
+  const Vec4f texel = sample_texture_linear(scene.textures[static_cast<std::size_t>(mat.metallic_roughness_texture)], uv);
+  out.roughness = std::clamp(out.roughness * texel.y(), 0.f, 1.f);
+  out.metallic = std::clamp(out.metallic * texel.z(), 0.f, 1.f);
+  return out;
+}
+
+void RayCaster::Impl::shade_pixel_pbr(Frame& frame, std::size_t i, const PbrHit& hit, std::uint64_t visible,
+                                      const Mat3d& R_camera_world, const RenderOptions& options, const PbrLights& lights) const {
+  SurfaceShade surface = surface_albedo(hit.r, hit.geom, hit.prim);
+  const Vec3f v = (-hit.d).normalized().cast<float>();
+  surface.color = pbr_radiance(lights, pbr_surface(hit, surface), hit.p, hit.r.shading_world.cast<float>(), v, visible);
+  if (options.buffers != RenderBuffers::kAll) frame.color[i] = surface.color;
+  else write_geometry(frame, i, hit.r, hit.dir_len, R_camera_world, hit.geom, hit.prim, surface);
+}
+
+// pbr: the primary hits of a tile, then one occlusion ray per (hit, light) that can light it, as
+// 16-wide packets over the same 4x4 blocks (rtcOccluded16), or one by one on the single-ray
+// path; both cast the same float rays. Every hit is resolved in double (kColorMeasurement too).
+void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int tu, int tv, float near_clip,
+                                      const RenderOptions& options, const PbrLights& lights, RTCIntersectContext& ctx) const {
+  const PinholeIntrinsics& k = cam.k;
+  const bool color_only = options.buffers != RenderBuffers::kAll;
+  const auto clear = [&](std::size_t i) {
+    if (color_only) frame.color[i].setZero();
+    else frame.clear_pixel(i);
+  };
+  const auto make_hit = [&](const Vec3d& dc, std::uint32_t geom, std::uint32_t prim, float t_embree) {
+    PbrHit h;
+    h.d = cam.R_world_camera * dc;
+    h.dir_len = dc.norm();
+    h.geom = geom;
+    h.prim = prim;
+    h.r = resolve(cam.origin, h.d, geom, prim, t_embree);
+    h.hit = h.r.t > 0.0 && std::isfinite(h.r.t);  // else the camera centre on a surface: nothing seen
+    h.p = cam.origin + h.r.t * h.d;
+    return h;
+  };
+  if (options.path == RayPath::kSingle) {
+    for (int v = tv; v < std::min(tv + kTile, k.height); ++v)
+      for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {
+        const std::size_t i = frame.index(u, v);
+        const Vec3d dc = cam.camera_dir(u, v);
+        RTCRayHit rh = single_ray(cam.origin, cam.R_world_camera * dc, near_clip, std::numeric_limits<double>::infinity());
+        rtcIntersect1(rtc, &ctx, &rh);
+        const PbrHit hit = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? PbrHit{} : make_hit(dc, rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
+        if (!hit.hit) {
+          clear(i);
+          continue;
+        }
+        std::uint64_t visible = 0;
+        for (std::size_t l = 0; l < lights.lights.size(); ++l) {
+          RTCRay ray;
+          if (!shadow_ray(hit, lights.lights[l], ray)) continue;
+          rtcOccluded1(rtc, &ctx, &ray);
+          if (ray.tfar >= 0.f) visible |= std::uint64_t{1} << l;  // Embree sets tfar = -inf when blocked
+        }
+        shade_pixel_pbr(frame, i, hit, visible, cam.R_camera_world, options, lights);
+      }
+    return;
+  }
+  for (int b = 0; b < 4; ++b) {
+    const int u0 = tu + (b % 2) * kBlock, v0 = tv + (b / 2) * kBlock;
+    if (u0 >= k.width || v0 >= k.height) continue;
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    fill_packet(rh, valid, cam, u0, v0, near_clip);
+    rtcIntersect16(valid, rtc, &ctx, &rh);
+    PbrHit hits[16];
+    for (int j = 0; j < 16; ++j)
+      if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)
+        hits[j] = make_hit(cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j]);
+    std::uint64_t visible[16] = {};
+    for (std::size_t l = 0; l < lights.lights.size(); ++l) {
+      alignas(64) RTCRay16 shadow;
+      alignas(64) int active[16];
+      bool any = false;
+      for (int j = 0; j < 16; ++j) {
+        RTCRay one = single_ray(Vec3d::Zero(), Vec3d::UnitZ(), 0.0, 0.0).ray;
+        const bool cast = hits[j].hit && shadow_ray(hits[j], lights.lights[l], one);
+        active[j] = cast ? -1 : 0;
+        any = any || cast;
+        set_lane(shadow, j, one);
+      }
+      if (!any) continue;
+      rtcOccluded16(active, rtc, &ctx, &shadow);
+      for (int j = 0; j < 16; ++j)
+        if (active[j] && shadow.tfar[j] >= 0.f) visible[j] |= std::uint64_t{1} << l;
+    }
+    for (int j = 0; j < 16; ++j) {
+      if (!valid[j]) continue;
+      const std::size_t i = frame.index(u0 + j % kBlock, v0 + j / kBlock);
+      if (hits[j].hit) shade_pixel_pbr(frame, i, hits[j], visible[j], cam.R_camera_world, options, lights);
+      else clear(i);
+    }
+  }
+}
 
 Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options) const {
   Frame frame;
@@ -447,6 +635,8 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
     if (!(t > 0.f)) frame.color[i].setZero();  // the camera centre on a surface: nothing seen, as in shade_pixel
     else frame.color[i] = impl.measured_color(geom, prim, u, v, ng, dir, lights, options);
   };
+  const bool pbr = options.shading == Shading::kPbr;
+  const PbrLights pbr_lit = pbr ? pbr_lights(impl.scene, options.lights) : PbrLights{};
   impl.run([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles), [&](const tbb::blocked_range<int>& range) {
       RTCIntersectContext ctx;
@@ -454,6 +644,10 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
       ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
       for (int tile = range.begin(); tile != range.end(); ++tile) {
         const int tu = (tile % tiles_x) * kTile, tv = (tile / tiles_x) * kTile;
+        if (pbr) {
+          impl.render_pbr_tile(frame, cam, tu, tv, near_clip, options, pbr_lit, ctx);
+          continue;
+        }
         if (options.path == RayPath::kSingle) {
           for (int v = tv; v < std::min(tv + kTile, k.height); ++v)
             for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {

@@ -37,6 +37,25 @@ void check_attribute_size(const std::string& where, const Mesh& mesh, std::size_
 
 }  // namespace
 
+namespace {
+
+// KHR_lights_punctual's constraints: intensity >= 0, range > 0 when given, spot cones
+// 0 <= inner < outer <= pi/2, a unit direction.
+void validate_light(const std::string& where, std::size_t i, const Light& l) {
+  const std::string element = "light " + std::to_string(i) + " '" + l.name + "'";
+  if (!l.color.allFinite() || l.color.minCoeff() < 0.f) throw file_error(where, element, "color must be finite and >= 0");
+  if (!std::isfinite(l.intensity) || l.intensity < 0.f) throw file_error(where, element, "intensity must be finite and >= 0");
+  if (!std::isfinite(l.range) || l.range < 0.f) throw file_error(where, element, "range must be finite and > 0 (0 = infinite)");
+  if (!l.position.allFinite()) throw file_error(where, element, "position is not finite");
+  if (!l.direction.allFinite() || std::abs(l.direction.norm() - 1.0) > 1e-6)
+    throw file_error(where, element, "direction must be a finite unit vector");
+  if (l.type == LightType::kSpot &&
+      !(l.inner_cone >= 0.f && l.inner_cone < l.outer_cone && l.outer_cone <= 1.5707964f))
+    throw file_error(where, element, "spot cone angles must satisfy 0 <= innerConeAngle < outerConeAngle <= pi/2");
+}
+
+}  // namespace
+
 void Scene::validate(const std::string& where) const {
   if (triangle_count() == 0 && spheres.empty()) throw file_error(where, "", "the scene has no triangles");
   for (std::size_t m = 0; m < meshes.size(); ++m) {
@@ -81,7 +100,16 @@ void Scene::validate(const std::string& where) const {
       throw file_error(where, "material " + std::to_string(i), "texture " + std::to_string(mat.base_color_texture) + " does not exist");
     if (mat.texcoord < 0 || mat.texcoord > 1)
       throw file_error(where, "material " + std::to_string(i), "texCoord " + std::to_string(mat.texcoord) + " is not supported (0 or 1)");
+    if (!(mat.metallic >= 0.f && mat.metallic <= 1.f) || !(mat.roughness >= 0.f && mat.roughness <= 1.f) ||
+        !(mat.specular >= 0.f && mat.specular <= 1.f))
+      throw file_error(where, "material " + std::to_string(i), "metallic, roughness and specular must be in [0, 1]");
+    if (mat.metallic_roughness_texture >= static_cast<int>(textures.size()))
+      throw file_error(where, "material " + std::to_string(i),
+                       "metallicRoughnessTexture " + std::to_string(mat.metallic_roughness_texture) + " does not exist");
+    if (mat.metallic_roughness_texcoord < 0 || mat.metallic_roughness_texcoord > 1)
+      throw file_error(where, "material " + std::to_string(i), "metallicRoughnessTexture texCoord is not supported (0 or 1)");
   }
+  for (std::size_t i = 0; i < lights.size(); ++i) validate_light(where, i, lights[i]);
   for (std::size_t i = 0; i < textures.size(); ++i) {
     const Texture& t = textures[i];
     if (t.width <= 0 || t.height <= 0 ||

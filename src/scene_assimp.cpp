@@ -5,6 +5,8 @@
 //   AI_MATKEY_COLOR_DIFFUSE, with AI_MATKEY_OPACITY multiplied into alpha. It is taken as
 //   linear, exactly as assimp hands it over: OBJ/MTL "Kd" values are arguably sRGB-ish, but no
 //   standard says so and assimp does not convert them.
+// - Metallic and roughness are AI_MATKEY_METALLIC_FACTOR / AI_MATKEY_ROUGHNESS_FACTOR when the
+//   importer sets them (clamped to [0, 1]), else 0 and 1: a rough dielectric.
 // - Vertex colours (mColors[0]) are taken as sRGB in [0, 1] and converted to linear: PLY, their
 //   main source, stores 8-bit sRGB colours in practice; OBJ and the others follow the same rule.
 // - UVs: assimp gives v up (v = 0 at the bottom of the image, OpenGL); a Scene has v down like
@@ -249,6 +251,13 @@ class Converter {
           }
         }
       }
+      // PBR factors when the importer offers them (glTF-like formats, OBJ's Pr/Pm), clamped to
+      // [0, 1] as formats without a range may exceed it; else a rough dielectric.
+      float factor = 0.f;
+      if (mat->Get(AI_MATKEY_METALLIC_FACTOR, factor) == AI_SUCCESS && std::isfinite(factor))
+        m.metallic = std::clamp(factor, 0.f, 1.f);
+      if (mat->Get(AI_MATKEY_ROUGHNESS_FACTOR, factor) == AI_SUCCESS && std::isfinite(factor))
+        m.roughness = std::clamp(factor, 0.f, 1.f);
       scene_.materials.push_back(std::move(m));
     }
   }

@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "scene_gltf_lights.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/scene.hpp"
 
@@ -385,7 +386,8 @@ class DocumentChecker {
         if (!e.is_string()) fail(key, "must be an array of strings");
         const std::string name = e.get<std::string>();
         const bool required = std::string(key) == "extensionsRequired";
-        // Only base colour is rendered, so material and lighting extensions are harmless.
+        // Material extensions only refine the metallic-roughness model that is read; the
+        // punctual lights are read (scene_gltf_lights.cpp).
         const bool harmless = name.rfind("KHR_materials_", 0) == 0 || name == "KHR_lights_punctual";
         if (required && !harmless) fail(key, "the file requires extension '" + printable(name, 80) + "', which is not supported");
         if (!required && name == "KHR_texture_transform")
@@ -939,9 +941,10 @@ Wrap to_wrap(int mode, const std::string& where, std::vector<std::string>& warni
 
 class Converter {
  public:
-  Converter(const tinygltf::Model& model, const Json& images, const std::string& file, const fs::path& dir,
-            const LoadOptions& options, Scene& scene)
-      : model_(model), images_(images), file_(file), dir_(dir), options_(options), scene_(scene), reader_(model, file) {}
+  Converter(const tinygltf::Model& model, const Json& images, const gltf::PunctualLights& lights, const std::string& file,
+            const fs::path& dir, const LoadOptions& options, Scene& scene)
+      : model_(model), images_(images), lights_(lights), file_(file), dir_(dir), options_(options), scene_(scene),
+        reader_(model, file) {}
 
   void run() {
     convert_materials();
@@ -982,8 +985,36 @@ class Converter {
           m.texcoord = info.texCoord;
         }
       }
+      convert_metallic_roughness(gm.pbrMetallicRoughness, gm.extensions, element, m);
       scene_.materials.push_back(std::move(m));
     }
+  }
+
+  /// glTF 2.0 §3.9.2: metallicFactor and roughnessFactor in [0, 1] (default 1); the texture's
+  /// G channel scales roughness and B metallic, its texels linear. KHR_materials_specular's
+  /// specularFactor weights the dielectric lobe (its specularColor and textures are ignored).
+  void convert_metallic_roughness(const tinygltf::PbrMetallicRoughness& pbr, const tinygltf::ExtensionMap& extensions,
+                                  const std::string& element, Material& m) {
+    const auto factor = [&](double v, const char* key) {
+      if (!std::isfinite(v) || v < 0.0 || v > 1.0) fail(element, std::string(key) + " must be in [0, 1]");
+      return static_cast<float>(v);
+    };
+    m.metallic = factor(pbr.metallicFactor, "metallicFactor");
+    m.roughness = factor(pbr.roughnessFactor, "roughnessFactor");
+    if (const auto it = extensions.find("KHR_materials_specular"); it != extensions.end() && it->second.Has("specularFactor")) {
+      const tinygltf::Value& v = it->second.Get("specularFactor");
+      if (!v.IsNumber()) fail(element, "KHR_materials_specular specularFactor must be a number");
+      m.specular = factor(v.GetNumberAsDouble(), "KHR_materials_specular specularFactor");
+    }
+    const tinygltf::TextureInfo& info = pbr.metallicRoughnessTexture;
+    if (info.index < 0) return;
+    if (info.texCoord != 0 && info.texCoord != 1) {
+      warn(element, "metallicRoughnessTexture reads TEXCOORD_" + std::to_string(info.texCoord) +
+                        ", only 0 and 1 are supported; texture dropped");
+      return;
+    }
+    m.metallic_roughness_texture = texture(info.index, element);
+    m.metallic_roughness_texcoord = info.texCoord;
   }
 
   /// Index into Scene::textures for glTF texture `index`, or -1 when its image is dropped.
@@ -1177,6 +1208,9 @@ class Converter {
       visited[index] = on_path[index] = true;
       const Mat4d T_world_node = frame.T_world_parent * local_transform(index);
       if (node.mesh >= 0) add_instance(index, T_world_node);
+      if (index < lights_.node_light.size() && lights_.node_light[index] >= 0)
+        scene_.lights.push_back(gltf::place_light(lights_.definitions[static_cast<std::size_t>(lights_.node_light[index])],
+                                                  T_world_node, file_, element));
       stack.push_back({frame.node, Mat4d::Identity(), true});
       for (auto it = node.children.rbegin(); it != node.children.rend(); ++it) {
         const int c = *it;
@@ -1368,6 +1402,7 @@ class Converter {
 
   const tinygltf::Model& model_;
   const Json& images_;
+  const gltf::PunctualLights& lights_;
   const std::string& file_;
   const fs::path& dir_;
   const LoadOptions& options_;
@@ -1393,6 +1428,7 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
   Scene scene;
   const fs::path dir = path.parent_path();
   const std::map<std::size_t, fs::path> buffer_paths = DocumentChecker(doc.json, file, dir, doc).run(scene.warnings);
+  const gltf::PunctualLights lights = gltf::read_punctual_lights(doc.json, file);
 
   // What tinygltf parses: no images (read below, under our policy) and absolute buffer paths.
   Json images = Json::array();
@@ -1405,7 +1441,7 @@ Scene load_gltf_checked(const fs::path& path, const LoadOptions& options) {
   const tinygltf::Model model = run_tinygltf(doc.json, doc, file, scene.warnings);
   doc = Document{};
 
-  Converter(model, images, file, dir, options, scene).run();
+  Converter(model, images, lights, file, dir, options, scene).run();
   scene.source = path;
   return scene;
 }

@@ -56,29 +56,37 @@ const std::array<float, 256> kDecode = [] {
   return table;
 }();
 
+// sRGB-encoded colour (base colour) or linear data (metallic-roughness): glTF 2.0 §3.9.2.
+template <bool kSrgb>
 Vec4f texel(const Texture& t, int x, int y) {
   const std::uint8_t* p = &t.rgba[(static_cast<std::size_t>(y) * static_cast<std::size_t>(t.width) + static_cast<std::size_t>(x)) * 4];
-  return {kDecode[p[0]], kDecode[p[1]], kDecode[p[2]], static_cast<float>(p[3]) / 255.f};
+  if constexpr (kSrgb) return {kDecode[p[0]], kDecode[p[1]], kDecode[p[2]], static_cast<float>(p[3]) / 255.f};
+  else return Vec4f(p[0], p[1], p[2], p[3]) / 255.f;
 }
 
-}  // namespace
-
-Vec4f sample_texture(const Texture& t, const Eigen::Vector2f& uv) {
+template <bool kSrgb>
+Vec4f sample(const Texture& t, const Eigen::Vector2f& uv) {
   const double x = reduce_coordinate(uv.x(), t.wrap_s) * t.width - 0.5;
   const double y = reduce_coordinate(uv.y(), t.wrap_t) * t.height - 0.5;
   if (t.nearest) {
     const auto xi = static_cast<int>(floor_of(x + 0.5));
     const auto yi = static_cast<int>(floor_of(y + 0.5));
-    return texel(t, wrap_index(xi, t.width, t.wrap_s), wrap_index(yi, t.height, t.wrap_t));
+    return texel<kSrgb>(t, wrap_index(xi, t.width, t.wrap_s), wrap_index(yi, t.height, t.wrap_t));
   }
   const double x0 = floor_of(x), y0 = floor_of(y);
   const auto fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
   const auto xi = static_cast<int>(x0), yi = static_cast<int>(y0);
   const int xa = wrap_index(xi, t.width, t.wrap_s), xb = wrap_index(xi + 1, t.width, t.wrap_s);
   const int ya = wrap_index(yi, t.height, t.wrap_t), yb = wrap_index(yi + 1, t.height, t.wrap_t);
-  const Vec4f top = (1.f - fx) * texel(t, xa, ya) + fx * texel(t, xb, ya);
-  const Vec4f bottom = (1.f - fx) * texel(t, xa, yb) + fx * texel(t, xb, yb);
+  const Vec4f top = (1.f - fx) * texel<kSrgb>(t, xa, ya) + fx * texel<kSrgb>(t, xb, ya);
+  const Vec4f bottom = (1.f - fx) * texel<kSrgb>(t, xa, yb) + fx * texel<kSrgb>(t, xb, yb);
   return (1.f - fy) * top + fy * bottom;
 }
+
+}  // namespace
+
+Vec4f sample_texture(const Texture& t, const Eigen::Vector2f& uv) { return sample<true>(t, uv); }
+
+Vec4f sample_texture_linear(const Texture& t, const Eigen::Vector2f& uv) { return sample<false>(t, uv); }
 
 }  // namespace synthreg

@@ -18,11 +18,16 @@
 
 namespace synthreg {
 
-/// How `Frame::color` is computed from albedo. Both are view-independent: a surface point has
-/// the same colour in every view.
+/// How `Frame::color` is computed from albedo. Albedo and Lambert are view-independent: a
+/// surface point has the same colour in every view; they ignore roughness, metalness and the
+/// scene's lights.
 enum class Shading : std::uint8_t {
   kAlbedo,   ///< colour = albedo
   kLambert,  ///< colour = albedo · (ambient + Σ max(0, n·l) · intensity) under fixed world lights
+  /// colour = outgoing radiance of the glTF 2.0 metallic-roughness BRDF under the scene's
+  /// KHR_lights_punctual lights (else the Lambert lights as directional lights of the same
+  /// brightness), each shadowed by an occlusion ray (synthreg/pbr.hpp for the units).
+  kPbr,
 };
 
 [[nodiscard]] const char* to_string(Shading shading);

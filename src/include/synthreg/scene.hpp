@@ -29,6 +29,32 @@ struct Material {
   Vec4f base_color{1.f, 1.f, 1.f, 1.f};  ///< linear RGBA factor (glTF baseColorFactor)
   int base_color_texture = -1;           ///< index into Scene::textures, -1 = none
   int texcoord = 0;                      ///< which UV set the texture reads (0 or 1)
+  /// glTF pbrMetallicRoughness factors in [0, 1]. Only `--shading pbr` reads them. A default
+  /// material (and a mesh without one) is a rough white dielectric.
+  float metallic = 0.f;
+  float roughness = 1.f;                 ///< perceptual roughness; the GGX alpha is its square
+  int metallic_roughness_texture = -1;   ///< linear texels: G scales roughness, B metallic; -1 = none
+  int metallic_roughness_texcoord = 0;   ///< the UV set it reads (0 or 1)
+  /// KHR_materials_specular specularFactor in [0, 1]: the weight of a dielectric's specular
+  /// lobe (1 = glTF core; 0 = a pure Lambertian surface).
+  float specular = 1.f;
+};
+
+enum class LightType : std::uint8_t { kDirectional, kPoint, kSpot };
+
+/// A punctual light (glTF KHR_lights_punctual) placed in the world. Only `--shading pbr` uses it.
+struct Light {
+  std::string name;                      ///< the light's name or "light[i]", for diagnostics
+  LightType type = LightType::kPoint;
+  Vec3f color{1.f, 1.f, 1.f};            ///< linear RGB, finite and >= 0
+  /// Point and spot: luminous intensity in candela (lm/sr); directional: illuminance in lux
+  /// (lm/m^2) on a surface facing the light.
+  float intensity = 1.f;
+  float range = 0.f;                     ///< metres; 0 = infinite (point and spot only)
+  float inner_cone = 0.f;                ///< spot: radians from the axis where the falloff begins
+  float outer_cone = 0.785398163f;       ///< spot: radians from the axis where the light ends (pi/4)
+  Vec3d position = Vec3d::Zero();        ///< world frame, metres (point and spot)
+  Vec3d direction{0.0, 0.0, -1.0};       ///< world frame, unit: where the light shines (node -Z)
 };
 
 /// One triangle mesh placed in the world: the node transform is already applied.
@@ -60,6 +86,7 @@ struct Scene {
   std::vector<Sphere> spheres;
   std::vector<Material> materials;
   std::vector<Texture> textures;
+  std::vector<Light> lights;             ///< empty: `--shading pbr` uses the default lights
   std::vector<std::string> instance_names;  ///< instance_names[id - 1] is the node of instance id
   std::vector<std::string> warnings;     ///< non-fatal issues found while loading
 
