@@ -502,9 +502,9 @@ PbrSurface RayCaster::Impl::pbr_surface(const PbrHit& hit, const SurfaceShade& s
   out.metallic = mat.metallic;
   out.roughness = mat.roughness;
   out.specular = mat.specular;
-  if (mat.metallic_roughness_texture < 0 || hit.geom == sphere_geometry) return out;
-  Eigen::Vector2f uv = s.uv;  // the base colour's set; another set is interpolated here
-  if (mat.metallic_roughness_texcoord != mat.texcoord) {
+  if (mat.metallic_roughness_texture < 0) return out;
+  Eigen::Vector2f uv = s.uv;  // the base colour's set (spheres: (0, 0)); another set is interpolated here
+  if (mat.metallic_roughness_texcoord != mat.texcoord && hit.geom != sphere_geometry) {
     const Mesh& mesh = scene.meshes[hit.geom];
     const auto& uvs = (mat.metallic_roughness_texcoord == 1 && !mesh.uv1.empty()) ? mesh.uv1 : mesh.uv0;
     const std::uint32_t i0 = mesh.indices[3 * hit.prim], i1 = mesh.indices[3 * hit.prim + 1], i2 = mesh.indices[3 * hit.prim + 2];

@@ -15,6 +15,7 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/scene.hpp"
+#include "synthreg/texture.hpp"
 #include "test_support.hpp"
 
 namespace synthreg {
@@ -783,6 +784,125 @@ TEST(SceneGltf, UnsupportedOrMistypedContentIsAnError) {
     b.doc["nodes"][0]["matrix"] = {1, 0, 0};
     expect_load_error(b.write_gltf(dir.path(), "short_matrix"), "'matrix' must be an array of 16 numbers");
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// What --shading pbr reads: metallic-roughness and KHR_lights_punctual
+
+TEST(SceneGltf, MetallicRoughnessFactorsTextureAndSpecularWeightAreRead) {
+  TempDir dir("gltf_metal_rough");
+  GltfBuilder b;
+  // A 1x1 metallic-roughness texel (R unused, G roughness, B metalness), linear data.
+  b.push("images", {{"uri", "data:image/png;base64," + base64(encode_png(1, 1, 3, 8, {9, 128, 64}))}});
+  b.push("textures", {{"source", 0}});
+  b.push("materials", {{"name", "steel"},
+                       {"pbrMetallicRoughness",
+                        {{"metallicFactor", 0.25}, {"roughnessFactor", 0.5},
+                         {"metallicRoughnessTexture", {{"index", 0}, {"texCoord", 1}}}}},
+                       {"extensions", {{"KHR_materials_specular", {{"specularFactor", 0.3}}}}}});
+  b.push("materials", {{"name", "defaults"}});  // glTF defaults: metallic 1, roughness 1
+  b.mesh(Json::array({primitive(b, kTriangle, {{"material", 0}}), primitive(b, kTriangle, {{"material", 1}})}));
+  b.scene({b.node({{"mesh", 0}})});
+  const Scene scene = load_scene(b.write_gltf(dir.path(), "mr"));
+  ASSERT_EQ(scene.materials.size(), 2u);
+  const Material& steel = scene.materials[0];
+  EXPECT_FLOAT_EQ(steel.metallic, 0.25f);
+  EXPECT_FLOAT_EQ(steel.roughness, 0.5f);
+  EXPECT_FLOAT_EQ(steel.specular, 0.3f);
+  EXPECT_EQ(steel.metallic_roughness_texcoord, 1);
+  ASSERT_GE(steel.metallic_roughness_texture, 0);
+  EXPECT_EQ(steel.base_color_texture, -1);
+  // Linear, not sRGB-decoded: G = 128/255 (sRGB would give 0.2159), B = 64/255 (0.0513).
+  const Vec4f texel =
+      sample_texture_linear(scene.textures[static_cast<std::size_t>(steel.metallic_roughness_texture)], {0.5f, 0.5f});
+  EXPECT_FLOAT_EQ(texel.y(), 128.f / 255.f);
+  EXPECT_FLOAT_EQ(texel.z(), 64.f / 255.f);
+  EXPECT_FLOAT_EQ(scene.materials[1].metallic, 1.f);
+  EXPECT_FLOAT_EQ(scene.materials[1].roughness, 1.f);
+  EXPECT_FLOAT_EQ(scene.materials[1].specular, 1.f);
+  EXPECT_EQ(scene.materials[1].metallic_roughness_texture, -1);
+  EXPECT_TRUE(scene.lights.empty());
+}
+
+TEST(SceneGltf, PunctualLightsArePlacedByTheirNodes) {
+  TempDir dir("gltf_lights");
+  GltfBuilder b = one_triangle();
+  b.doc["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.doc["extensions"]["KHR_lights_punctual"]["lights"] = {
+      {{"type", "directional"}, {"name", "sun"}, {"color", {1.0, 0.9, 0.8}}, {"intensity", 3.0}},
+      {{"type", "point"}, {"intensity", 50.0}, {"range", 10.0}},
+      {{"type", "spot"}, {"name", "lamp"}, {"spot", {{"innerConeAngle", 0.2}, {"outerConeAngle", 0.5}}}}};
+  const double h = std::sqrt(0.5);
+  // node 1: the sun, scaled (scale must not change the direction's length or the intensity)
+  const int sun = b.node({{"scale", {2.0, 2.0, 2.0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});
+  // node 2 under node 3: the point light at (1, 2, 3) + (0, 1, 0)
+  const int point = b.node({{"translation", {1.0, 2.0, 3.0}}, {"extensions", {{"KHR_lights_punctual", {{"light", 1}}}}}});
+  const int parent = b.node({{"translation", {0.0, 1.0, 0.0}}, {"children", {point}}});
+  // node 4: the spot, rotated +90 degrees about x: its -Z axis (0, 0, -1) becomes (0, 1, 0)
+  const int spot = b.node({{"rotation", {h, 0.0, 0.0, h}}, {"translation", {0.0, 0.0, 2.0}},
+                           {"extensions", {{"KHR_lights_punctual", {{"light", 2}}}}}});
+  b.scene({0, sun, parent, spot});
+  const Scene scene = load_scene(b.write_gltf(dir.path(), "lights"));
+  ASSERT_EQ(scene.lights.size(), 3u);
+  const Light& l0 = scene.lights[0];
+  EXPECT_EQ(l0.name, "sun");
+  EXPECT_EQ(l0.type, LightType::kDirectional);
+  expect_vec(l0.color, {1.f, 0.9f, 0.8f});
+  EXPECT_FLOAT_EQ(l0.intensity, 3.f);
+  EXPECT_NEAR((l0.direction - Vec3d(0, 0, -1)).norm(), 0.0, 1e-12);
+  const Light& l1 = scene.lights[1];
+  EXPECT_EQ(l1.name, "light[1]");
+  EXPECT_EQ(l1.type, LightType::kPoint);
+  EXPECT_FLOAT_EQ(l1.intensity, 50.f);
+  EXPECT_FLOAT_EQ(l1.range, 10.f);
+  EXPECT_NEAR((l1.position - Vec3d(1, 3, 3)).norm(), 0.0, 1e-12);
+  const Light& l2 = scene.lights[2];
+  EXPECT_EQ(l2.type, LightType::kSpot);
+  EXPECT_FLOAT_EQ(l2.intensity, 1.f);  // the default
+  EXPECT_FLOAT_EQ(l2.range, 0.f);      // infinite
+  EXPECT_FLOAT_EQ(l2.inner_cone, 0.2f);
+  EXPECT_FLOAT_EQ(l2.outer_cone, 0.5f);
+  EXPECT_NEAR((l2.position - Vec3d(0, 0, 2)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((l2.direction - Vec3d(0, 1, 0)).norm(), 0.0, 1e-12);
+}
+
+TEST(SceneGltf, BadLightsAndMaterialFactorsAreErrorsNamingTheField) {
+  TempDir dir("gltf_bad_lights");
+  const auto with_light = [](const Json& light, int node_light = 0) {
+    GltfBuilder b = one_triangle();
+    b.doc["extensions"]["KHR_lights_punctual"]["lights"] = Json::array({light});
+    b.doc["nodes"][0]["extensions"]["KHR_lights_punctual"]["light"] = node_light;
+    return b;
+  };
+  expect_load_error(with_light({{"type", "point"}, {"intensity", -1.0}}).write_gltf(dir.path(), "negative"),
+                    "KHR_lights_punctual light 0: 'intensity' must be >= 0");
+  expect_load_error(with_light({{"type", "point"}, {"intensity", "NaN"}}).write_gltf(dir.path(), "nan"),
+                    "light 0: 'intensity' must be a number");
+  {  // 1e999 (no NaN or infinity can be written in JSON otherwise) is refused by the JSON reader
+    const fs::path path = with_light({{"type", "point"}, {"intensity", 12345.5}}).write_gltf(dir.path(), "infinite");
+    std::ifstream in(path);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    ASSERT_NE(text.find("12345.5"), std::string::npos);
+    text.replace(text.find("12345.5"), 7, "1e999");
+    write_text(path, text);
+    expect_load_error(path, "number overflow parsing '1e999'");
+  }
+  expect_load_error(with_light({{"type", "spot"}, {"spot", {{"innerConeAngle", 0.5}, {"outerConeAngle", 0.5}}}})
+                        .write_gltf(dir.path(), "cones"),
+                    "light 0 spot: needs 0 <= innerConeAngle < outerConeAngle <= pi/2");
+  expect_load_error(with_light({{"type", "area"}}).write_gltf(dir.path(), "area"),
+                    "light 0: 'type' 'area' is not directional, point or spot");
+  expect_load_error(with_light({{"type", "point"}, {"range", 0.0}}).write_gltf(dir.path(), "range"),
+                    "light 0: 'range' must be > 0");
+  expect_load_error(with_light({{"type", "point"}, {"color", {1.0, -0.5, 1.0}}}).write_gltf(dir.path(), "colour"),
+                    "light 0: 'color' must be finite and >= 0");
+  expect_load_error(with_light({{"type", "point"}}, 3).write_gltf(dir.path(), "missing"),
+                    "node 0 extensions.KHR_lights_punctual: light 3 does not exist (1 lights)");
+  GltfBuilder b = one_triangle();
+  b.push("materials", {{"pbrMetallicRoughness", {{"metallicFactor", 1.5}}}});
+  b.doc["meshes"][0]["primitives"][0]["material"] = 0;
+  expect_load_error(b.write_gltf(dir.path(), "metal"), "metallicFactor must be in [0, 1]");
 }
 
 }  // namespace
