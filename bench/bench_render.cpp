@@ -3,6 +3,8 @@
 //   full        — synthgen's render path: packets + every Frame buffer (double re-intersection,
 //                 normals, uv, texture, shading)
 //   single      — the same full buffers through rtcIntersect1, the reference path
+//   pbr         — full with --shading pbr: the glTF BRDF and an occlusion ray per light and
+//                 pixel (rtcOccluded16 over the primary packets' 4x4 blocks)
 // Scenes: the bundled room and assimp's 2CylinderEngine (assimp-testmodels), or any file in
 // $SYNTHREG_BENCH_SCENES (colon-separated). Run: build/bench/bench_render --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
@@ -42,7 +44,7 @@ Fixture* load(const std::filesystem::path& path) {
   return slot.get();
 }
 
-enum class Mode { kDepthOnly, kFull, kSingle };
+enum class Mode { kDepthOnly, kFull, kSingle, kPbr };
 
 void run(benchmark::State& state, std::filesystem::path path, Mode mode) {
   Fixture* f = nullptr;
@@ -54,6 +56,7 @@ void run(benchmark::State& state, std::filesystem::path path, Mode mode) {
   }
   RenderOptions options;
   options.path = mode == Mode::kSingle ? RayPath::kSingle : RayPath::kPacket16;
+  if (mode == Mode::kPbr) options.shading = Shading::kPbr;
   std::vector<float> depth;
   Frame frame;  // reused across views, as synthgen does
   std::size_t hits = 0;
@@ -89,7 +92,7 @@ std::vector<std::filesystem::path> scenes() {
 const bool registered = [] {
   for (const auto& path : scenes()) {
     const std::string name = path.stem().string();
-    for (const auto& [label, mode] : {std::pair{"depth_only", Mode::kDepthOnly}, {"full", Mode::kFull}, {"single", Mode::kSingle}})
+    for (const auto& [label, mode] : {std::pair{"depth_only", Mode::kDepthOnly}, {"full", Mode::kFull}, {"single", Mode::kSingle}, {"pbr", Mode::kPbr}})
       benchmark::RegisterBenchmark(("render/" + name + "/" + label).c_str(), run, path, mode)
           ->Unit(benchmark::kMillisecond)
           ->UseRealTime()

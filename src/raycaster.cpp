@@ -113,6 +113,10 @@ struct RayCaster::Impl {
 
   void build();
   [[nodiscard]] Resolved resolve(const Vec3d& o, const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float t_embree) const;
+  // kColorMeasurement under pbr: the hit as Embree found it (float barycentrics u, v of vertices
+  // 1 and 2, distance t, unnormalised geometric normal ng) on a mesh, without re-intersection.
+  [[nodiscard]] Resolved resolve_float(const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float u, float v, float t,
+                                       const Vec3f& ng) const;
   [[nodiscard]] SurfaceShade surface_albedo(const Resolved& r, std::uint32_t geom, std::uint32_t prim) const;
   [[nodiscard]] SurfaceShade shade_surface(const Resolved& r, std::uint32_t geom, std::uint32_t prim,
                                            const RenderOptions& options) const;
@@ -242,6 +246,28 @@ Resolved RayCaster::Impl::resolve(const Vec3d& o, const Vec3d& d, std::uint32_t 
     }
   } else {
     r.shading_world = r.normal_world;
+  }
+  return r;
+}
+
+Resolved RayCaster::Impl::resolve_float(const Vec3d& d, std::uint32_t geom, std::uint32_t prim, float u, float v, float t,
+                                        const Vec3f& ng) const {
+  Resolved r;
+  r.t = t;
+  r.b1 = std::clamp(double(u), 0.0, 1.0);  // clamped as resolve() clamps them
+  r.b2 = std::clamp(double(v), 0.0, 1.0 - r.b1);
+  const Vec3d n = ng.cast<double>();
+  const double nn = n.norm();
+  r.front_face = !(n.dot(d) > 0);
+  r.normal_world = nn > 0 ? Vec3d((r.front_face ? n : Vec3d(-n)) / nn) : Vec3d(-d.normalized());
+  r.shading_world = r.normal_world;
+  const Mesh& mesh = scene.meshes[geom];
+  if (!mesh.normals.empty()) {
+    const std::uint32_t i0 = mesh.indices[3 * prim], i1 = mesh.indices[3 * prim + 1], i2 = mesh.indices[3 * prim + 2];
+    const Vec3d s = (1.0 - r.b1 - r.b2) * mesh.normals[i0].cast<double>() + r.b1 * mesh.normals[i1].cast<double>() +
+                    r.b2 * mesh.normals[i2].cast<double>();
+    const double sn = s.norm();
+    if (sn > 1e-12) r.shading_world = s.dot(r.normal_world) < 0 ? Vec3d(-s / sn) : Vec3d(s / sn);
   }
   return r;
 }
@@ -529,7 +555,8 @@ void RayCaster::Impl::shade_pixel_pbr(Frame& frame, std::size_t i, const PbrHit&
 
 // pbr: the primary hits of a tile, then one occlusion ray per (hit, light) that can light it, as
 // 16-wide packets over the same 4x4 blocks (rtcOccluded16), or one by one on the single-ray
-// path; both cast the same float rays. Every hit is resolved in double (kColorMeasurement too).
+// path; both cast the same float rays. Hits are resolved in double, except kColorMeasurement's
+// mesh hits (Embree's float hit, as the Lambert path shades them).
 void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int tu, int tv, float near_clip,
                                       const RenderOptions& options, const PbrLights& lights, RTCIntersectContext& ctx) const {
   const PinholeIntrinsics& k = cam.k;
@@ -538,13 +565,16 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     if (color_only) frame.color[i].setZero();
     else frame.clear_pixel(i);
   };
-  const auto make_hit = [&](const Vec3d& dc, std::uint32_t geom, std::uint32_t prim, float t_embree) {
+  const bool measurement = options.buffers == RenderBuffers::kColorMeasurement;
+  const auto make_hit = [&](const Vec3d& dc, std::uint32_t geom, std::uint32_t prim, float t_embree, float bu, float bv,
+                            const Vec3f& ng) {
     PbrHit h;
     h.d = cam.R_world_camera * dc;
     h.dir_len = dc.norm();
     h.geom = geom;
     h.prim = prim;
-    h.r = resolve(cam.origin, h.d, geom, prim, t_embree);
+    h.r = measurement && geom != sphere_geometry ? resolve_float(h.d, geom, prim, bu, bv, t_embree, ng)
+                                                 : resolve(cam.origin, h.d, geom, prim, t_embree);
     h.hit = h.r.t > 0.0 && std::isfinite(h.r.t);  // else the camera centre on a surface: nothing seen
     h.p = cam.origin + h.r.t * h.d;
     return h;
@@ -556,7 +586,10 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
         const Vec3d dc = cam.camera_dir(u, v);
         RTCRayHit rh = single_ray(cam.origin, cam.R_world_camera * dc, near_clip, std::numeric_limits<double>::infinity());
         rtcIntersect1(rtc, &ctx, &rh);
-        const PbrHit hit = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? PbrHit{} : make_hit(dc, rh.hit.geomID, rh.hit.primID, rh.ray.tfar);
+        const PbrHit hit = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID
+                               ? PbrHit{}
+                               : make_hit(dc, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, rh.hit.u, rh.hit.v,
+                                          Vec3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
         if (!hit.hit) {
           clear(i);
           continue;
@@ -582,7 +615,8 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     PbrHit hits[16];
     for (int j = 0; j < 16; ++j)
       if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)
-        hits[j] = make_hit(cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j]);
+        hits[j] = make_hit(cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j],
+                           rh.hit.u[j], rh.hit.v[j], Vec3f(rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]));
     std::uint64_t visible[16] = {};
     for (std::size_t l = 0; l < lights.lights.size(); ++l) {
       alignas(64) RTCRay16 shadow;

@@ -12,7 +12,9 @@
 // normal that is zero or non-finite (before or after the transform) keeps no normals at all,
 // a warning says so, and it is shaded with geometric normals. A transform with a negative
 // determinant flips the winding so that front faces stay front faces. COLOR_0 and
-// baseColorFactor are linear, as glTF defines them; texels stay 8-bit sRGB.
+// baseColorFactor are linear, as glTF defines them; texels stay 8-bit sRGB. Metallic and
+// roughness factors and texture are kept for `--shading pbr`, and KHR_lights_punctual lights are
+// placed by their nodes (scene_gltf_lights.cpp).
 #include <dlfcn.h>
 #include <tiny_gltf.h>
 

@@ -233,3 +233,35 @@ TEST(Synthgen, ProblemsFromAFileAreReusedExactly) {
   EXPECT_NE(r.out.find("bad.csv"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(dir / "d"));
 }
+
+// --shading pbr end to end: a dataset whose manifest names the BRDF and the lights it used, the
+// same bytes at one and two threads, other colours than lambert's; a model it does not know is
+// a usage error.
+TEST(Synthgen, PbrShadingWritesItsLightsAndIsDeterministic) {
+  test::TempDir dir("sg_pbr");
+  const std::string common = "--views 4 --width 160 --height 120 -q ";
+  ASSERT_EQ(run(common + "--shading pbr --threads 1 -o " + (dir / "a").string(), dir.path()).code, 0);
+  ASSERT_EQ(run(common + "--shading pbr --threads 2 -o " + (dir / "b").string(), dir.path()).code, 0);
+  ASSERT_EQ(run(common + "-o " + (dir / "lambert").string(), dir.path()).code, 0);
+  const auto fa = files_under(dir / "a");
+  ASSERT_EQ(fa, files_under(dir / "b"));
+  for (const fs::path& f : fa) EXPECT_EQ(read_text(dir / "a" / f), read_text(dir / "b" / f)) << f;
+  EXPECT_NE(read_text(dir / "a/rgb/000000.png"), read_text(dir / "lambert/rgb/000000.png"));
+  EXPECT_EQ(read_text(dir / "a/gt/depth/000000.exr"), read_text(dir / "lambert/gt/depth/000000.exr"));
+
+  const auto manifest = nlohmann::json::parse(read_text(dir / "a/dataset.json"));
+  const auto& shading = manifest.at("shading");
+  EXPECT_EQ(shading.at("model"), "pbr");
+  const auto& lights = shading.at("pbr").at("lights");
+  ASSERT_EQ(lights.size(), 2u);  // room.gltf has no lights: the Lambert key and fill lights
+  EXPECT_EQ(lights[0].at("name"), "key");
+  EXPECT_NEAR(lights[0].at("intensity").get<double>(), 0.55 * M_PI, 1e-5);  // illuminance pi * key_intensity
+  EXPECT_NEAR(shading.at("pbr").at("ambient").get<double>(), 0.35, 1e-6);
+  const auto lambert = nlohmann::json::parse(read_text(dir / "lambert/dataset.json"));
+  EXPECT_FALSE(lambert.at("shading").contains("pbr"));
+
+  const RunResult bad = run("--shading phong -o " + (dir / "phong").string(), dir.path());
+  EXPECT_EQ(bad.code, 2) << bad.out;
+  EXPECT_NE(bad.out.find("--shading"), std::string::npos) << bad.out;
+  EXPECT_FALSE(fs::exists(dir / "phong"));
+}
