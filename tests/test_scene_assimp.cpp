@@ -382,5 +382,28 @@ TEST(SceneAssimp, TruncatedPlyIsAnErrorNotAHangOrAnAbort) {
   expect_load_error(dir / "short_data.ply", "assimp");
 }
 
+// OBJ's PBR extension (MTL Pr, Pm) reaches the material through assimp's roughness and metallic
+// factors; a material without them is a rough dielectric.
+TEST(SceneAssimp, ObjPbrRoughnessAndMetallicAreRead) {
+  TempDir dir("assimp_pbr");
+  write_text(dir / "m.mtl", "newmtl shiny\nKd 0.5 0.5 0.5\nPr 0.25\nPm 0.75\nnewmtl plain\nKd 0.2 0.2 0.2\n");
+  write_text(dir / "m.obj", "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nusemtl shiny\nf 1 2 3\nusemtl plain\nf 1 3 4\n");
+  const Scene scene = load_scene(dir / "m.obj");
+  bool seen_shiny = false, seen_plain = false;
+  for (const Material& m : scene.materials) {
+    if (m.name == "shiny") {
+      seen_shiny = true;
+      EXPECT_FLOAT_EQ(m.roughness, 0.25f);
+      EXPECT_FLOAT_EQ(m.metallic, 0.75f);
+    } else if (m.name == "plain") {
+      seen_plain = true;
+      EXPECT_FLOAT_EQ(m.roughness, 1.f);
+      EXPECT_FLOAT_EQ(m.metallic, 0.f);
+    }
+  }
+  EXPECT_TRUE(seen_shiny);
+  EXPECT_TRUE(seen_plain);
+}
+
 }  // namespace
 }  // namespace synthreg
