@@ -126,8 +126,9 @@ struct RayCaster::Impl {
   [[nodiscard]] PbrSurface pbr_surface(const PbrHit& hit, const SurfaceShade& s) const;
   void shade_pixel_pbr(Frame& frame, std::size_t i, const PbrHit& hit, std::uint64_t visible, const Mat3d& R_camera_world,
                        const RenderOptions& options, const PbrLights& lights) const;
+  // `hits` is the caller's scratch for one 4x4 block (kept across tiles: no per-block initialisation).
   void render_pbr_tile(Frame& frame, const CameraRays& cam, int tu, int tv, float near_clip, const RenderOptions& options,
-                       const PbrLights& lights, RTCIntersectContext& ctx) const;
+                       const PbrLights& lights, RTCIntersectContext& ctx, PbrHit (&hits)[16]) const;
   void shade_pixel(Frame& frame, std::size_t i, const Vec3d& o, const Vec3d& d, double dir_len, const Mat3d& R_camera_world,
                    std::uint32_t geom, std::uint32_t prim, float t_embree, const RenderOptions& options) const;
   // kColorMeasurement on a mesh: the colour at Embree's float hit (barycentrics u, v of
@@ -499,8 +500,23 @@ bool shadow_ray(const PbrHit& hit, const ShadingLight& light, RTCRay& ray) {
   const double offset = kShadowOffset * std::max(1.0, hit.p.cwiseAbs().maxCoeff());
   const double t_far = std::isfinite(in.distance) ? in.distance - 2.0 * offset : in.distance;
   if (!(t_far > 0.0)) return false;  // the light on the surface: it lights nothing
-  ray = single_ray(hit.p + offset * hit.r.normal_world, in.l, 0.0, t_far).ray;
+  const Vec3d o = hit.p + offset * hit.r.normal_world;
+  ray.org_x = static_cast<float>(o.x());
+  ray.org_y = static_cast<float>(o.y());
+  ray.org_z = static_cast<float>(o.z());
+  ray.dir_x = static_cast<float>(in.l.x());
+  ray.dir_y = static_cast<float>(in.l.y());
+  ray.dir_z = static_cast<float>(in.l.z());
+  ray.tnear = 0.f;
+  ray.tfar = std::isfinite(t_far) ? static_cast<float>(t_far) : std::numeric_limits<float>::infinity();
   return true;
+}
+
+// An occlusion ray's fixed fields; shadow_ray() fills in the rest.
+RTCRay shadow_ray_template() {
+  RTCRay ray{};
+  ray.mask = 0xFFFFFFFFu;
+  return ray;
 }
 
 void set_lane(RTCRay16& packet, int j, const RTCRay& one) {
@@ -513,7 +529,7 @@ void set_lane(RTCRay16& packet, int j, const RTCRay& one) {
   packet.tnear[j] = one.tnear;
   packet.tfar[j] = one.tfar;
   packet.time[j] = 0.f;
-  packet.mask[j] = 0xFFFFFFFFu;
+  packet.mask[j] = one.mask;
   packet.id[j] = static_cast<unsigned>(j);
   packet.flags[j] = 0;
 }
@@ -558,7 +574,8 @@ void RayCaster::Impl::shade_pixel_pbr(Frame& frame, std::size_t i, const PbrHit&
 // path; both cast the same float rays. Hits are resolved in double, except kColorMeasurement's
 // mesh hits (Embree's float hit, as the Lambert path shades them).
 void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int tu, int tv, float near_clip,
-                                      const RenderOptions& options, const PbrLights& lights, RTCIntersectContext& ctx) const {
+                                      const RenderOptions& options, const PbrLights& lights, RTCIntersectContext& ctx,
+                                      PbrHit (&hits)[16]) const {
   const PinholeIntrinsics& k = cam.k;
   const bool color_only = options.buffers != RenderBuffers::kAll;
   const auto clear = [&](std::size_t i) {
@@ -596,7 +613,7 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
         }
         std::uint64_t visible = 0;
         for (std::size_t l = 0; l < lights.lights.size(); ++l) {
-          RTCRay ray;
+          RTCRay ray = shadow_ray_template();
           if (!shadow_ray(hit, lights.lights[l], ray)) continue;
           rtcOccluded1(rtc, &ctx, &ray);
           if (ray.tfar >= 0.f) visible |= std::uint64_t{1} << l;  // Embree sets tfar = -inf when blocked
@@ -605,6 +622,7 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
       }
     return;
   }
+  const RTCRay inactive = shadow_ray_template();  // a lane that casts nothing
   for (int b = 0; b < 4; ++b) {
     const int u0 = tu + (b % 2) * kBlock, v0 = tv + (b / 2) * kBlock;
     if (u0 >= k.width || v0 >= k.height) continue;
@@ -612,18 +630,19 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     alignas(64) int valid[16];
     fill_packet(rh, valid, cam, u0, v0, near_clip);
     rtcIntersect16(valid, rtc, &ctx, &rh);
-    PbrHit hits[16];
-    for (int j = 0; j < 16; ++j)
+    for (int j = 0; j < 16; ++j) {
+      hits[j].hit = false;
       if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)
         hits[j] = make_hit(cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j],
                            rh.hit.u[j], rh.hit.v[j], Vec3f(rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]));
+    }
     std::uint64_t visible[16] = {};
     for (std::size_t l = 0; l < lights.lights.size(); ++l) {
       alignas(64) RTCRay16 shadow;
       alignas(64) int active[16];
       bool any = false;
       for (int j = 0; j < 16; ++j) {
-        RTCRay one = single_ray(Vec3d::Zero(), Vec3d::UnitZ(), 0.0, 0.0).ray;
+        RTCRay one = inactive;
         const bool cast = hits[j].hit && shadow_ray(hits[j], lights.lights[l], one);
         active[j] = cast ? -1 : 0;
         any = any || cast;
@@ -676,10 +695,11 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
       RTCIntersectContext ctx;
       rtcInitIntersectContext(&ctx);
       ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+      PbrHit pbr_hits[16];
       for (int tile = range.begin(); tile != range.end(); ++tile) {
         const int tu = (tile % tiles_x) * kTile, tv = (tile / tiles_x) * kTile;
         if (pbr) {
-          impl.render_pbr_tile(frame, cam, tu, tv, near_clip, options, pbr_lit, ctx);
+          impl.render_pbr_tile(frame, cam, tu, tv, near_clip, options, pbr_lit, ctx, pbr_hits);
           continue;
         }
         if (options.path == RayPath::kSingle) {
