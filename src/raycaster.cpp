@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <mutex>
+#include <vector>
 
 #include "synthreg/error.hpp"
 #include "synthreg/texture.hpp"
@@ -360,31 +361,53 @@ int RayCaster::threads() const { return impl_->threads; }
 
 namespace {
 
-struct CameraRays {
+// One row's camera pose: all rows share it for a global shutter, each row has its own for a
+// rolling shutter (RayCaster::render_rows).
+struct RowPose {
   Vec3d origin;
   Mat3d R_world_camera;
   Mat3d R_camera_world;
+};
+
+RowPose row_pose(const Mat4d& T_world_camera) {
+  if (!T_world_camera.allFinite()) throw Error("camera pose is not finite");
+  const Mat3d R = T_world_camera.topLeftCorner<3, 3>();
+  return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose()};
+}
+
+struct CameraRays {
+  std::vector<RowPose> rows;  ///< one pose (every row), or one per image row
   const PinholeIntrinsics& k;
   std::shared_ptr<const PixelRays> rays;  ///< every pixel's ray, computed once per camera
   /// (Packet lanes past the image's edge carry no ray that is cast; they get the formula's.)
   [[nodiscard]] Vec3d camera_dir(int u, int v) const { return u < k.width && v < k.height ? (*rays)(u, v) : k.ray_z1(u, v); }
+  /// Row v's pose (lanes below the image take the last row's; they are not cast).
+  [[nodiscard]] const RowPose& row(int v) const {
+    return rows.size() == 1 ? rows[0] : rows[static_cast<std::size_t>(std::min(v, k.height - 1))];
+  }
 };
 
-CameraRays camera_rays(const PinholeIntrinsics& k, const Mat4d& T_world_camera) {
+CameraRays camera_rays(const PinholeIntrinsics& k, std::span<const Mat4d> T_world_camera_rows) {
   k.validate("camera intrinsics");
-  if (!T_world_camera.allFinite()) throw Error("camera pose is not finite");
-  const Mat3d R = T_world_camera.topLeftCorner<3, 3>();
-  return {T_world_camera.topRightCorner<3, 1>(), R, R.transpose(), k, pixel_rays(k)};
+  CameraRays cam{{}, k, pixel_rays(k)};
+  cam.rows.reserve(T_world_camera_rows.size());
+  for (const Mat4d& T : T_world_camera_rows) cam.rows.push_back(row_pose(T));
+  return cam;
+}
+
+CameraRays camera_rays(const PinholeIntrinsics& k, const Mat4d& T_world_camera) {
+  return camera_rays(k, std::span<const Mat4d>(&T_world_camera, 1));
 }
 
 void fill_packet(RTCRayHit16& rh, int (&valid)[16], const CameraRays& cam, int u0, int v0, float near_clip) {
   for (int j = 0; j < 16; ++j) {
     const int u = u0 + j % kBlock, v = v0 + j / kBlock;
     valid[j] = (u < cam.k.width && v < cam.k.height) ? -1 : 0;
-    const Vec3d d = cam.R_world_camera * cam.camera_dir(u, v);
-    rh.ray.org_x[j] = static_cast<float>(cam.origin.x());
-    rh.ray.org_y[j] = static_cast<float>(cam.origin.y());
-    rh.ray.org_z[j] = static_cast<float>(cam.origin.z());
+    const RowPose& pose = cam.row(v);
+    const Vec3d d = pose.R_world_camera * cam.camera_dir(u, v);
+    rh.ray.org_x[j] = static_cast<float>(pose.origin.x());
+    rh.ray.org_y[j] = static_cast<float>(pose.origin.y());
+    rh.ray.org_z[j] = static_cast<float>(pose.origin.z());
     rh.ray.dir_x[j] = static_cast<float>(d.x());
     rh.ray.dir_y[j] = static_cast<float>(d.y());
     rh.ray.dir_z[j] = static_cast<float>(d.z());
@@ -429,7 +452,15 @@ Frame RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera,
 
 void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, const RenderOptions& options,
                        Frame& frame) const {
-  const CameraRays cam = camera_rays(k, T_world_camera);
+  render_rows(k, std::span<const Mat4d>(&T_world_camera, 1), options, frame);
+}
+
+void RayCaster::render_rows(const PinholeIntrinsics& k, std::span<const Mat4d> T_world_camera_rows,
+                            const RenderOptions& options, Frame& frame) const {
+  if (T_world_camera_rows.size() != 1 && T_world_camera_rows.size() != static_cast<std::size_t>(std::max(k.height, 0)))
+    throw Error("render: " + std::to_string(T_world_camera_rows.size()) + " row poses for an image of " +
+                std::to_string(k.height) + " rows (need 1 or one per row)");
+  const CameraRays cam = camera_rays(k, T_world_camera_rows);
   if (!std::isfinite(options.near_clip) || options.near_clip < 0) throw Error("render: near_clip must be finite and >= 0");
   const auto near_clip = static_cast<float>(options.near_clip);
   frame.resize(k.width, k.height);
@@ -457,16 +488,17 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
         if (options.path == RayPath::kSingle) {
           for (int v = tv; v < std::min(tv + kTile, k.height); ++v)
             for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {
+              const RowPose& pose = cam.row(v);
               const Vec3d dc = cam.camera_dir(u, v);
-              const Vec3d d = cam.R_world_camera * dc;
-              RTCRayHit rh = single_ray(cam.origin, d, near_clip, std::numeric_limits<double>::infinity());
+              const Vec3d d = pose.R_world_camera * dc;
+              RTCRayHit rh = single_ray(pose.origin, d, near_clip, std::numeric_limits<double>::infinity());
               rtcIntersect1(impl.rtc, &ctx, &rh);
               if (measurement && rh.hit.geomID != RTC_INVALID_GEOMETRY_ID && rh.hit.geomID != impl.sphere_geometry)
                 shade_measured(frame.index(u, v), rh.hit.geomID, rh.hit.primID, rh.hit.u, rh.hit.v,
                                Vec3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z), Vec3f(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z),
                                rh.ray.tfar);
               else if (rh.hit.geomID != RTC_INVALID_GEOMETRY_ID)
-                impl.shade_pixel(frame, frame.index(u, v), cam.origin, d, dc.norm(), cam.R_camera_world, rh.hit.geomID,
+                impl.shade_pixel(frame, frame.index(u, v), pose.origin, d, dc.norm(), pose.R_camera_world, rh.hit.geomID,
                                  rh.hit.primID, rh.ray.tfar, options);
               else
                 clear(frame.index(u, v));
@@ -494,7 +526,8 @@ void RayCaster::render(const PinholeIntrinsics& k, const Mat4d& T_world_camera, 
               continue;
             }
             const Vec3d dc = cam.camera_dir(u, v);
-            impl.shade_pixel(frame, frame.index(u, v), cam.origin, cam.R_world_camera * dc, dc.norm(), cam.R_camera_world,
+            const RowPose& pose = cam.row(v);
+            impl.shade_pixel(frame, frame.index(u, v), pose.origin, pose.R_world_camera * dc, dc.norm(), pose.R_camera_world,
                              rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j], options);
           }
         }

@@ -99,6 +99,13 @@ class RayCaster {
   void render(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera, const RenderOptions& options,
               Frame& frame) const;
 
+  /// The same for a rolling shutter: row v of the image is seen from T_world_camera_rows[v]
+  /// (one pose per row, or a single pose for every row, which is `render`). Packets then mix
+  /// the rows' origins; the single-ray path gives the same buffers. Throws synthreg::Error for
+  /// another number of poses or a non-finite pose.
+  void render_rows(const PinholeIntrinsics& intrinsics, std::span<const Mat4d> T_world_camera_rows,
+                   const RenderOptions& options, Frame& frame) const;
+
   /// Depth only, straight from Embree's float hit distance with packets: the throughput ceiling
   /// the full render path is benchmarked against. `depth` is resized to width*height.
   void render_depth_only(const PinholeIntrinsics& intrinsics, const Mat4d& T_world_camera,
