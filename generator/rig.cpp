@@ -102,9 +102,10 @@ std::vector<Mat4d> sphere(const RigSpec& spec, const RayCaster& caster, const Pi
 
 // A hand-held-like path: an arc around the scene with low-frequency wobble in radius, height
 // and gaze, seeded so that it is reproducible. The wobble is a sum of three sines per channel
-// with seeded phases, so position and orientation are smooth in the view index.
-std::vector<Mat4d> path(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed,
-                        nlohmann::json& desc) {
+// with seeded phases, so position and orientation are smooth in the frame time tau (view i at
+// tau = i): the views and every instant between them come from this one function.
+std::function<Mat4d(double)> path_trajectory(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k,
+                                             std::uint64_t seed, nlohmann::json& desc) {
   RigSpec ring_spec = spec;
   nlohmann::json ring_desc;
   ring_spec.views = 16;
@@ -113,26 +114,34 @@ std::vector<Mat4d> path(const RigSpec& spec, const RayCaster& caster, const Pinh
   const double height = ring_desc["height"].get<double>();
   const Frame3 f = scene_frame(caster.scene());
   const KeyedRng rng(seed, 0, RngStream::kRig);
-  auto wobble = [&](int channel, double s) {
+  const auto wobble = [rng](int channel, double s) {
     double w = 0.0;
     for (int h = 1; h <= 3; ++h)
       w += std::sin(2.0 * kPi * (h * s + rng.uniform(static_cast<std::uint64_t>(channel), static_cast<std::uint32_t>(h)))) / h;
     return w / 1.8333;  // normalised so |w| <= 1
   };
-  std::vector<Mat4d> poses;
+  desc["radius"] = radius;
+  desc["height"] = height;
+  desc["arc_deg"] = spec.arc_deg;
   const double arc = spec.arc_deg * kPi / 180.0;
-  for (int i = 0; i < spec.views; ++i) {
-    const double s = spec.views > 1 ? static_cast<double>(i) / (spec.views - 1) : 0.0;
+  const int views = spec.views;
+  return [=](double tau) {
+    const double s = views > 1 ? tau / (views - 1) : 0.0;
     const double a = arc * s;
     const double r = radius * (1.0 + 0.1 * wobble(0, s));
     const Vec3d eye = f.center + Vec3d(r * std::cos(a), height + 0.05 * f.bounding_radius * wobble(1, s), r * std::sin(a));
     const Vec3d gaze = f.center + 0.1 * f.bounding_radius * Vec3d(wobble(2, s), wobble(3, s), wobble(4, s));
-    poses.push_back(look_at(eye, gaze, kUp));
-  }
-  desc["radius"] = radius;
-  desc["height"] = height;
-  desc["arc_deg"] = spec.arc_deg;
-  return poses;
+    return look_at(eye, gaze, kUp);
+  };
+}
+
+// --fps or --speed (RigSpec) as views per second: speed over the nominal arc length radius · arc.
+double path_fps(const RigSpec& spec, const nlohmann::json& desc) {
+  if (spec.speed == 0.0) return spec.fps;
+  const double length = desc["radius"].get<double>() * std::abs(spec.arc_deg) * kPi / 180.0;
+  if (spec.views < 2 || !(length > 0.0))
+    throw Error("rig: --speed needs a path of at least 2 views along a non-zero arc (--views, --arc)");
+  return spec.speed * (spec.views - 1) / length;
 }
 
 std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
@@ -146,19 +155,38 @@ std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
 
 }  // namespace
 
+void check_rig_time(const RigSpec& spec) {
+  if (!std::isfinite(spec.fps) || spec.fps < 0) throw Error("rig: --fps must be a finite number > 0 (views per second)");
+  if (!std::isfinite(spec.speed) || spec.speed < 0) throw Error("rig: --speed must be a finite number > 0 (m/s)");
+  if (spec.fps > 0 && spec.speed > 0) throw Error("rig: give --fps or --speed, not both");
+  if ((spec.fps > 0 || spec.speed > 0) && spec.kind != "path")
+    throw Error("rig: --fps and --speed need --rig path (a continuous trajectory); the " + spec.kind + " rig has none");
+}
+
+
 Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed) {
   if (spec.kind != "file" && (spec.views < 1 || spec.views > 100000))
     throw Error("rig: --views must be between 1 and 100000 (got " + std::to_string(spec.views) + ")");
   if (!std::isfinite(spec.radius) || spec.radius < 0) throw Error("rig: --rig-radius must be a finite number >= 0");
   if (!std::isfinite(spec.height)) throw Error("rig: --rig-height must be finite");
+  check_rig_time(spec);
   Rig rig;
   rig.description["kind"] = spec.kind;
   if (spec.kind == "ring")
     rig.T_world_camera = ring(spec, caster, k, rig.description);
   else if (spec.kind == "sphere")
     rig.T_world_camera = sphere(spec, caster, k, rig.description);
-  else if (spec.kind == "path")
-    rig.T_world_camera = path(spec, caster, k, seed, rig.description);
+  else if (spec.kind == "path") {
+    const auto at_frame = path_trajectory(spec, caster, k, seed, rig.description);
+    for (int i = 0; i < spec.views; ++i) rig.T_world_camera.push_back(at_frame(static_cast<double>(i)));
+    if (spec.fps > 0 || spec.speed > 0) {
+      rig.fps = path_fps(spec, rig.description);
+      rig.T_world_camera_at_frame = at_frame;
+      rig.description["fps"] = rig.fps;
+      rig.description["time"] = "view i at t_i = i / fps s; the pose at any t is the same function at tau = t fps";
+      if (spec.speed > 0) rig.description["speed_m_s"] = spec.speed;
+    }
+  }
   else if (spec.kind == "file")
     rig.T_world_camera = from_file(spec, rig.description);
   else
