@@ -4,6 +4,7 @@
 #include <tbb/task_arena.h>
 
 #include <optional>
+#include <utility>
 
 #include <algorithm>
 #include <chrono>
@@ -97,6 +98,7 @@ struct ViewStats {
   double depth_min = 0.0, depth_max = 0.0;
   std::size_t points = 0;
   std::size_t png_unrepresentable = 0;  // valid, but outside the 16-bit PNG's 1..65535 mm
+  std::optional<std::pair<double, double>> time;  // a timed rig: the depth and colour instants, seconds
 };
 
 ViewStats view_stats(const CapturedView& v) {
@@ -251,11 +253,24 @@ CapturedView capture_view(const RayCaster& caster, const SensorModel& sensor, co
 
 void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
                   const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& v,
-                  const ColorCamera* camera) {
+                  const ColorCamera* camera, const ColorRender* color_render) {
   v.T_world_camera = T_world_camera;
   caster.render(k, T_world_camera, render, v.exact);
-  const SensorContext context{caster, k, T_world_camera, seed, view, render};
+  SensorContext context{caster, k, T_world_camera, seed, view, render};
+  bool sensor_rendered_color = false;
+  const ColorRender tracked = [&](const Mat4d& T_camera_color, const RenderOptions& options, Frame& out) {
+    sensor_rendered_color = true;
+    (*color_render)(T_camera_color, options, out);
+  };
+  if (color_render) context.color_render = &tracked;
   v.measured = sensor.measure(v.exact, context);
+  if (color_render && !sensor_rendered_color && v.measured.color.size() == v.exact.size()) {
+    RenderOptions options = render;
+    options.buffers = RenderBuffers::kColor;  // the exact frame's colour, at the colour camera's instants
+    Frame timed;
+    (*color_render)(Mat4d::Identity(), options, timed);
+    v.measured.color = std::move(timed.color);
+  }
   if (v.measured.depth.size() != v.exact.size() || v.measured.valid.size() != v.exact.size() ||
       v.measured.color.size() != v.exact.size())
     throw Error("sensor '" + sensor.name() + "' returned buffers of the wrong size");
@@ -649,8 +664,16 @@ std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts part
   write_problems_csv(tmp / "problems.csv", problems);
 
   // 5. Trajectories, intrinsics, TUM indexes, manifest.
+  // Timestamps: the view index, or with a timed rig the depth and colour instants its views carry.
+  std::vector<std::string> depth_stamp(n_views), color_stamp(n_views);
   std::vector<StampedPose> stamped;
-  for (std::size_t i = 0; i < n_views; ++i) stamped.push_back({static_cast<double>(i), poses[i]});
+  for (std::size_t i = 0; i < n_views; ++i) {
+    const nlohmann::json* time = parts.views.size() == n_views && parts.views[i].contains("time") ? &parts.views[i]["time"] : nullptr;
+    const double t_depth = time ? (*time)["depth_s"].get<double>() : static_cast<double>(i);
+    depth_stamp[i] = time ? exact_number(t_depth) : std::to_string(i);
+    color_stamp[i] = time ? exact_number((*time)["color_s"].get<double>()) : std::to_string(i);
+    stamped.push_back({t_depth, poses[i]});
+  }
   check_interrupted();
   write_tum(tmp / "groundtruth.txt", stamped);
   write_log(tmp / "trajectory.log", poses);
@@ -663,10 +686,11 @@ std::size_t write_image_dataset_tail(const fs::path& tmp, ImageDatasetParts part
   // pinhole) describes; the distorted ones need the lens (dataset.json) and are named there.
   const std::string rectified = parts.manifest.contains("undistorted") ? "undistorted/" : "";
   for (std::size_t i = 0; i < n_views; ++i) {
-    const std::string ts = std::to_string(i), name = view_name(i);
-    rgb_txt += ts + " " + rectified + "rgb/" + name + ".png\n";
-    depth_txt += ts + " " + rectified + "depth/" + name + ".png\n";
-    assoc += ts + " " + rectified + "rgb/" + name + ".png " + ts + " " + rectified + "depth/" + name + ".png\n";
+    const std::string name = view_name(i);
+    rgb_txt += color_stamp[i] + " " + rectified + "rgb/" + name + ".png\n";
+    depth_txt += depth_stamp[i] + " " + rectified + "depth/" + name + ".png\n";
+    assoc += color_stamp[i] + " " + rectified + "rgb/" + name + ".png " + depth_stamp[i] + " " + rectified + "depth/" + name +
+             ".png\n";
   }
   write_text(tmp / "rgb.txt", rgb_txt);
   write_text(tmp / "depth.txt", depth_txt);
@@ -775,6 +799,7 @@ nlohmann::json image_manifest(const GenerateOptions& opt, const ColorCamera& col
   if (!opt.intrinsics.distortion.is_none()) manifest["format_version"] = 2;
   if (opt.color_camera != "ideal")
     manifest["color_camera"] = {{"model", color_camera.name()}, {"parameters", color_camera.parameters()}};
+  if (rig.timed()) manifest["time"] = opt.timing.to_json(rig.fps);
   if (opt.undistort)
     manifest["undistorted"] = {{"intrinsics", intrinsics_to_json(PinholeIntrinsics{opt.intrinsics.width, opt.intrinsics.height,
                                                                                      opt.intrinsics.fx, opt.intrinsics.fy,
@@ -821,6 +846,7 @@ nlohmann::json image_view_entry(std::size_t i, const Mat4d& T_world_camera, cons
           {"points", s.points},
           {"depth_png_unrepresentable", s.png_unrepresentable}};
   for (const std::string& key : optional_files) entry[key] = view_file(key, i);
+  if (s.time) entry["time"] = {{"depth_s", s.time->first}, {"color_s", s.time->second}};
   if (s.color_exposure) {
     const ColorExposure& e = *s.color_exposure;
     entry["color_camera"] = {{"exposure_s", e.exposure_s},
@@ -850,6 +876,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const ColorCamera color_camera(opt.color_camera, opt.color_params);  // bad parameters fail before any work
   if (opt.color_raw && color_camera.is_ideal()) throw Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
   opt.problems.validate();
+  opt.timing.check_values(opt.rig.fps > 0 || opt.rig.speed > 0);
   // A given problem list is read first: a broken one fails before any rendering. Its bytes are
   // read once; a shard carries those bytes (not a later re-read of a file that may have changed).
   std::vector<Problem> problems;
@@ -865,9 +892,10 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
 
   // Scan models and their parameters are checked before the scene is loaded: bad input fails fast.
   if (is_scan_model(opt.sensor) || !opt.cross_sensor.empty()) {
-    if (!opt.intrinsics.distortion.is_none() || opt.undistort || opt.color_camera != "ideal" || opt.color_raw)
+    if (!opt.intrinsics.distortion.is_none() || opt.undistort || opt.color_camera != "ideal" || opt.color_raw ||
+        opt.timing.active())
       throw Error("--sensor " + opt.sensor + " scans: a lens (--distortion, --fisheye, a preset with one), --undistort, "
-                  "--color-camera and --color-raw are for image sensors");
+                  "--color-camera, --color-raw and the colour camera's time options are for image sensors");
     if (!is_scan_model(opt.sensor))
       throw Error("--cross-sensor needs a scan --sensor (vlp16, hdl64, tls), not '" + opt.sensor + "'");
     if (!opt.cross_sensor.empty() && !is_scan_model(opt.cross_sensor))
@@ -897,6 +925,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
 
   const auto sensor = make_sensor_model(opt.sensor, opt.sensor_params);
   const Rig rig = make_rig(opt.rig, caster, opt.intrinsics, opt.seed);
+  opt.timing.validate(opt.intrinsics.height, rig.fps);
   const std::size_t n_views = rig.T_world_camera.size();
   // The views this run renders: all, or a shard's (docs/cluster.md). Each view is a pure function
   // of (scene, pose, sensor, seed, view index), so a shard renders it exactly as a whole run does.
@@ -918,6 +947,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const std::size_t chunk = static_cast<std::size_t>(std::max(2, arena.max_concurrency()));
   std::vector<std::vector<float>> exact_depth(n_views);
   std::vector<ViewStats> stats(n_views);
+  std::vector<std::optional<std::pair<double, double>>> view_times(n_views);  // (depth, colour) instants of a timed rig
   std::vector<CapturedView> chunk_views;  // one chunk, its buffers reused by the next
   for (std::size_t first = 0; first < mine.size(); first += chunk) {
     const std::size_t last = std::min(mine.size(), first + chunk);
@@ -925,8 +955,14 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
     chunk_views.resize(last - first);
     for (std::size_t j = first; j < last; ++j) {
       check_interrupted();
-      capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[mine[j]], opt.render, opt.seed,
-                   static_cast<std::uint32_t>(mine[j]), chunk_views[j - first], &color_camera);
+      const auto view = static_cast<std::uint32_t>(mine[j]);
+      const double dt_color = color_start_offset(opt.timing, opt.seed, view);
+      const ColorRender timed = opt.timing.active()
+                                    ? timed_color_render(caster, opt.intrinsics, rig, mine[j], dt_color, opt.timing)
+                                    : ColorRender{};
+      capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[mine[j]], opt.render, opt.seed, view,
+                   chunk_views[j - first], &color_camera, timed ? &timed : nullptr);
+      if (rig.timed()) view_times[mine[j]] = {static_cast<double>(view) / rig.fps, static_cast<double>(view) / rig.fps + dt_color};
     }
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();
@@ -935,6 +971,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
         write_view_files(tmp, mine[first + j], opt.intrinsics, chunk_views[j], opt.undistort ? &undistort_map : nullptr,
                          opt.color_raw);
         stats[mine[first + j]] = view_stats(chunk_views[j]);
+        stats[mine[first + j]].time = view_times[mine[first + j]];
       });
     });
     for (std::size_t j = 0; j < chunk_views.size(); ++j) exact_depth[mine[first + j]] = chunk_views[j].exact.depth;

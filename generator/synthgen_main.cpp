@@ -161,6 +161,21 @@ int main(int argc, char** argv) {
   auto* rig_height = app.add_option("--rig-height", opt.rig.height,
                                     "Ring/path camera height above the scene's box centre, metres (default: a quarter of the scene's height)");
   app.add_option("--arc", opt.rig.arc_deg, "Path rig: arc of the trajectory in degrees")->capture_default_str();
+  app.add_option("--fps", opt.rig.fps,
+                 "Path rig in time: views per second, view i at t = i/fps, timestamps in seconds (0 = timestamps are the view "
+                 "index; docs/sensors.md \"Time\")");
+  app.add_option("--speed", opt.rig.speed, "Path rig in time: mean speed along the arc in m/s instead of --fps");
+  app.add_option("--line-delay", opt.timing.line_delay_s,
+                 "Colour rolling shutter: row v starts its exposure v x this many seconds after row 0 (needs --fps or --speed)");
+  app.add_option("--exposure-time", opt.timing.exposure_s,
+                 "Colour motion blur: each row integrates over this many seconds (the geometry; the cmos camera's photometric "
+                 "exposure is its own)");
+  app.add_option("--blur-samples", opt.timing.blur_samples, "Colour motion blur: instants averaged per row inside --exposure-time")
+      ->capture_default_str();
+  app.add_option("--color-time-offset", opt.timing.color_offset_s,
+                 "Colour frame start minus depth instant, seconds (Kinect v1 is not synchronised); rgb.txt gets the colour times");
+  app.add_option("--color-time-jitter", opt.timing.color_jitter_s,
+                 "Per-view uniform jitter of the colour time in +-this many seconds (seeded)");
   app.add_option("--camera", camera, "Intrinsics preset (see --list-cameras)")->capture_default_str();
   app.add_option("--width", width, "Image width in pixels (0 = preset); without --fx the focal length scales with it");
   app.add_option("--height", height, "Image height in pixels (0 = preset); without --fy the focal length scales with it");
@@ -315,7 +330,10 @@ int main(int argc, char** argv) {
       std::cerr << app.help() << std::flush;
       return 2;
     }
-    try {
+    try {  // the rig's time and the colour camera's: bad values fail before the scene is loaded
+      synthreg::check_rig_time(opt.rig);
+      if (opt.rig.fps > 0) opt.timing.validate(opt.intrinsics.height, opt.rig.fps);  // --speed: fps needs the scene
+      else opt.timing.check_values(opt.rig.speed > 0);
       const synthreg::ColorCamera color_camera(opt.color_camera, opt.color_params);
       if (opt.color_raw && color_camera.is_ideal())
         throw synthreg::Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");

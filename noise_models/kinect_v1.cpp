@@ -278,7 +278,8 @@ Measurement KinectV1Sensor::measure(const Frame& exact, const SensorContext& con
     // measurement (Embree's float hit is enough for a simulated colour camera).
     RenderOptions options = context.render;
     options.buffers = RenderBuffers::kColorMeasurement;
-    context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
+    if (context.color_render) (*context.color_render)(T_ir_rgb, options, rgb);  // a colour camera in time
+    else context.caster.render(k, context.T_world_camera * T_ir_rgb, options, rgb);
   };
   // The output buffers (allocated and filled: 5.5 MB at 640x480), the colour camera and step 1
   // do not depend on each other, so they run at once: a thread that would wait for the other at

@@ -16,6 +16,7 @@ enum class RngStream : std::uint32_t {
   kRig = 5,
   kProblems = 6,
   kLidar = 7,  ///< scan models: range noise, dropout (noise_models/lidar.cpp)
+  kTime = 8,   ///< the colour-depth time jitter of a view (generator/timing.cpp)
   kRansac = 0x52414e53,  ///< "RANS": RANSAC's samples (registration/ransac.cpp)
   kFgr = 0x46475252,     ///< "FGRR": FGR's tuple test (registration/fgr.cpp)
 };

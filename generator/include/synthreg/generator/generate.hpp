@@ -12,6 +12,7 @@
 #include "synthreg/noise/color_camera.hpp"
 #include "synthreg/generator/problems.hpp"
 #include "synthreg/generator/rig.hpp"
+#include "synthreg/generator/timing.hpp"
 #include "synthreg/noise/sensor_model.hpp"
 #include "synthreg/ply.hpp"
 #include "synthreg/raycaster.hpp"
@@ -37,9 +38,12 @@ struct CapturedView {
                                         std::uint32_t view);
 /// The same into `out`, reusing its exact-frame buffers.
 /// `camera`: the colour camera the sensor's colour goes through (nullptr or ideal: none).
+/// `color_render`: a colour camera that moves in time (timed_color_render); a sensor with its
+/// own colour camera renders through it, and for any other the sensor's colour (the depth
+/// camera's exact colour) is replaced by its render at the depth camera (kColor).
 void capture_view(const RayCaster& caster, const SensorModel& sensor, const PinholeIntrinsics& k, const Mat4d& T_world_camera,
                   const RenderOptions& render, std::uint64_t seed, std::uint32_t view, CapturedView& out,
-                  const ColorCamera* camera = nullptr);
+                  const ColorCamera* camera = nullptr, const ColorRender* color_render = nullptr);
 
 /// The simulated measurement as a camera-frame cloud (x y z, exact geometric normal, sRGB colour),
 /// valid pixels in raster order.
@@ -52,6 +56,9 @@ struct GenerateOptions {
   PinholeIntrinsics intrinsics;
   std::string camera = "kinect_v1";          ///< preset name, or "custom"
   RigSpec rig;
+  /// Rolling shutter, motion blur and colour-depth offset of the colour camera (needs a timed
+  /// rig: rig.fps or rig.speed); default: none, the colour at the depth instant.
+  TimingSpec timing;
   std::string sensor = "ideal";               ///< an image model, or a scan model (vlp16, hdl64, tls: writes scan/)
   SensorParams sensor_params;
   /// Cross-source scans (docs/dataset_format.md): a second scan model; the rig then has

@@ -4,6 +4,7 @@
 // and returns the measurement with a validity mask. A model is a pure function of its inputs:
 // the same frame, view and seed give the same measurement on any thread count.
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -18,6 +19,12 @@
 
 namespace synthreg {
 
+/// Renders the image of a colour camera placed at T_camera_color in the depth camera's frame,
+/// with `options`, into `out` (its colour buffer). Given to a model when the colour camera moves
+/// in time (rolling shutter, motion blur, colour-depth offset: generator/timing.hpp); a model
+/// with its own colour camera then calls it instead of RayCaster::render.
+using ColorRender = std::function<void(const Mat4d& T_camera_color, const RenderOptions& options, Frame& out)>;
+
 struct SensorContext {
   const RayCaster& caster;
   const PinholeIntrinsics& intrinsics;
@@ -27,6 +34,8 @@ struct SensorContext {
   /// How the exact frame was rendered; a model that renders again (an offset colour camera)
   /// uses the same shading so its colours match the frame's.
   RenderOptions render{};
+  /// Set when the colour camera moves in time (see ColorRender); nullptr: render it with `caster`.
+  const ColorRender* color_render = nullptr;
 };
 
 struct Measurement {
