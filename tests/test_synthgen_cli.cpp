@@ -233,3 +233,73 @@ TEST(Synthgen, ProblemsFromAFileAreReusedExactly) {
   EXPECT_NE(r.out.find("bad.csv"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(dir / "d"));
 }
+
+// Time (docs/sensors.md "Time"): a path rig at --fps writes seconds, the colour instants apart
+// from the depth ones; nonsense time options are usage errors naming the option.
+TEST(Synthgen, TimedPathWritesColourAndDepthTimestampsApart) {
+  test::TempDir dir("sg_time");
+  const std::string common = "--rig path --views 3 --arc 30 --width 64 --height 48 --fx 52.5 --fy 52.5 -q ";
+  const RunResult r = run(common + "--sensor kinect_v1 --fps 30 --color-time-offset 0.012 --color-time-jitter 0.002 "
+                                   "--line-delay 20e-6 --exposure-time 0.004 --blur-samples 3 -o " + (dir / "ds").string(),
+                          dir.path());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const fs::path ds = dir / "ds";
+  const auto manifest = nlohmann::json::parse(read_text(ds / "dataset.json"));
+  EXPECT_EQ(manifest["time"]["fps"], 30.0);
+  EXPECT_EQ(manifest["time"]["blur_samples"], 3);
+  EXPECT_EQ(manifest["rig"]["fps"], 30.0);
+  std::string rgb = "# color images\n# timestamp filename\n", depth = "# depth maps\n# timestamp filename\n", assoc;
+  const auto poses = read_tum(ds / "groundtruth.txt");
+  ASSERT_EQ(poses.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const auto& t = manifest["views"][i]["time"];
+    const double t_depth = t["depth_s"].get<double>(), t_color = t["color_s"].get<double>();
+    EXPECT_EQ(t_depth, static_cast<double>(i) / 30.0);
+    EXPECT_GE(t_color - t_depth, 0.010 - 1e-12);
+    EXPECT_LE(t_color - t_depth, 0.014 + 1e-12);
+    EXPECT_EQ(poses[i].stamp, t_depth) << "groundtruth.txt holds the depth instants";
+    const std::string n = "00000" + std::to_string(i);
+    rgb += exact_number(t_color) + " rgb/" + n + ".png\n";
+    depth += exact_number(t_depth) + " depth/" + n + ".png\n";
+    assoc += exact_number(t_color) + " rgb/" + n + ".png " + exact_number(t_depth) + " depth/" + n + ".png\n";
+  }
+  EXPECT_NE(manifest["views"][0]["time"]["color_s"], manifest["views"][1]["time"]["color_s"].get<double>() - 1.0 / 30.0)
+      << "jittered per view";
+  EXPECT_EQ(read_text(ds / "rgb.txt"), rgb);
+  EXPECT_EQ(read_text(ds / "depth.txt"), depth);
+  EXPECT_EQ(read_text(ds / "associations.txt"), assoc);
+  // --fps alone: timestamps in seconds, colour and depth together; no --fps: the view index.
+  ASSERT_EQ(run(common + "--fps 10 -o " + (dir / "fps").string(), dir.path()).code, 0);
+  EXPECT_EQ(read_text(dir / "fps/depth.txt"), "# depth maps\n# timestamp filename\n0 depth/000000.png\n0.1 depth/000001.png\n"
+                                                "0.2 depth/000002.png\n");
+  EXPECT_EQ(read_text(dir / "fps/rgb.txt"), "# color images\n# timestamp filename\n0 rgb/000000.png\n0.1 rgb/000001.png\n"
+                                              "0.2 rgb/000002.png\n");
+  ASSERT_EQ(run(common + "-o " + (dir / "plain").string(), dir.path()).code, 0);
+  EXPECT_EQ(read_text(dir / "plain/rgb.txt"), "# color images\n# timestamp filename\n0 rgb/000000.png\n1 rgb/000001.png\n"
+                                                "2 rgb/000002.png\n");
+  EXPECT_FALSE(nlohmann::json::parse(read_text(dir / "plain/dataset.json")).contains("time"));
+  // The same poses with and without --fps: time does not move the views.
+  EXPECT_EQ(read_text(dir / "plain/trajectory.log"), read_text(dir / "fps/trajectory.log"));
+}
+
+TEST(Synthgen, NonsenseTimeOptionsExitTwoNamingTheOption) {
+  test::TempDir dir("sg_time_bad");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--rig path --fps 30 --line-delay -1e-5", "--line-delay"},
+      {"--rig path --fps 30 --exposure-time -0.01", "--exposure-time"},
+      {"--rig path --fps 30 --blur-samples 0", "--blur-samples"},
+      {"--rig path --fps 30 --blur-samples 4", "--exposure-time"},
+      {"--rig path --fps 30 --color-time-jitter -0.001", "--color-time-jitter"},
+      {"--rig path --color-time-offset 0.02", "--fps"},
+      {"--fps 30", "--rig path"},
+      {"--rig path --fps -30", "--fps"},
+      {"--rig path --fps 30 --speed 1", "--speed"},
+      {"--rig path --fps 30 --line-delay 0.001", "frame period"},  // 48 rows x 1 ms > 33 ms
+  };
+  for (const auto& [args, needle] : cases) {
+    const RunResult r = run(args + " --views 2 --width 64 --height 48 -o " + (dir / "out").string(), dir.path());
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(needle), std::string::npos) << args << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir / "out")) << args;
+  }
+}
