@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "synthreg/error.hpp"
+#include "synthreg/pose_io.hpp"
 #include "synthreg/rng.hpp"
 
 namespace synthreg {
@@ -14,7 +15,7 @@ namespace {
 
 void require_time(double value, const char* option) {
   if (!std::isfinite(value) || value < 0)
-    throw Error(std::string(option) + " must be a finite number >= 0 (seconds), got " + std::to_string(value));
+    throw Error(std::string(option) + " must be a finite number >= 0 (seconds), got " + exact_number(value));
 }
 
 }  // namespace
@@ -42,8 +43,8 @@ void TimingSpec::validate(int image_height, double fps) const {
   const double frame = std::max(image_height - 1, 0) * line_delay_s + exposure_s, period = 1.0 / fps;
   if (frame > period)
     throw Error("--line-delay / --exposure-time: " + std::to_string(image_height) + " rows read out at " +
-                std::to_string(line_delay_s) + " s a row plus a " + std::to_string(exposure_s) + " s exposure last " +
-                std::to_string(frame) + " s, longer than the frame period 1/fps = " + std::to_string(period) + " s");
+                exact_number(line_delay_s) + " s a row plus a " + exact_number(exposure_s) + " s exposure last " +
+                exact_number(frame) + " s, longer than the frame period 1/fps = " + exact_number(period) + " s");
 }
 
 nlohmann::json TimingSpec::to_json(double fps) const {
