@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # What time costs (issue 20 item 5's benchmark): 8 views of the bundled room along the path rig
 # at 640x480 with kinect_v1 depth and the realistic colour camera (the tum_fr1_rgb preset's lens,
-# --color-camera cmos), as bench/color_camera.sh's realistic run,
+# --color-camera cmos at a fixed 10 ms exposure, the one --exposure-time 0.01 sets), as
+# bench/color_camera.sh's realistic run,
 #   static:  a global-shutter colour camera at the depth instant (the same rig in time, --fps 30)
 #   offset:  + Kinect v1's colour-depth offset and jitter (one colour render, other instants)
 #   timed:   + rolling shutter (30 us a row) and motion blur (10 ms, 8 sub-frames)
@@ -17,7 +18,7 @@ run() {  # label, synthgen arguments...
   for i in $(seq "$runs"); do
     rm -rf "$out/ds"
     "$build/generator/synthgen" --views 8 --rig path --arc 90 --fps 30 --camera tum_fr1_rgb --sensor kinect_v1 \
-      --color-camera cmos -o "$out/ds" "$@" | sed -n "s/^time: *\(.*\)/$label run $i: \1/p"
+      --color-camera cmos --color-param auto_exposure=0 --color-param exposure_s=0.01 -o "$out/ds" "$@" | sed -n "s/^time: *\(.*\)/$label run $i: \1/p"
   done
 }
 run "static colour (global shutter)        "

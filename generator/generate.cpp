@@ -873,7 +873,8 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   opt.intrinsics.validate("intrinsics");
   if (opt.undistort && opt.intrinsics.distortion.is_none())
     throw Error("--undistort needs a camera with distortion (--distortion, --fisheye or a preset that has it)");
-  const ColorCamera color_camera(opt.color_camera, opt.color_params);  // bad parameters fail before any work
+  // Bad parameters fail before any work; --exposure-time fixes a camera's exposure (generator/timing.hpp).
+  const ColorCamera color_camera(opt.color_camera, color_params_for_exposure(opt.timing, opt.color_camera, opt.color_params));
   if (opt.color_raw && color_camera.is_ideal()) throw Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
   opt.problems.validate();
   opt.timing.check_values(opt.rig.fps > 0 || opt.rig.speed > 0);

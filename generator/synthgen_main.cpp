@@ -168,8 +168,8 @@ int main(int argc, char** argv) {
   app.add_option("--line-delay", opt.timing.line_delay_s,
                  "Colour rolling shutter: row v starts its exposure v x this many seconds after row 0 (needs --fps or --speed)");
   app.add_option("--exposure-time", opt.timing.exposure_s,
-                 "Colour motion blur: each row integrates over this many seconds (the geometry; the cmos camera's photometric "
-                 "exposure is its own)");
+                 "Colour motion blur: each row integrates over this many seconds; a cmos camera then exposes for exactly "
+                 "this long (auto_exposure=0, exposure_s)");
   app.add_option("--blur-samples", opt.timing.blur_samples, "Colour motion blur: instants averaged per row inside --exposure-time")
       ->capture_default_str();
   app.add_option("--color-time-offset", opt.timing.color_offset_s,
@@ -335,6 +335,8 @@ int main(int argc, char** argv) {
       if (opt.rig.fps > 0) opt.timing.validate(opt.intrinsics.height, opt.rig.fps);  // --speed: fps needs the scene
       else opt.timing.check_values(opt.rig.speed > 0);
       const synthreg::ColorCamera color_camera(opt.color_camera, opt.color_params);
+      (void)synthreg::ColorCamera(opt.color_camera, synthreg::color_params_for_exposure(opt.timing, opt.color_camera,
+                                                                                        opt.color_params));
       if (opt.color_raw && color_camera.is_ideal())
         throw synthreg::Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
     } catch (const synthreg::Error& e) {

@@ -1,6 +1,7 @@
 #include "synthreg/generator/timing.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -58,6 +59,24 @@ nlohmann::json TimingSpec::to_json(double fps) const {
           {"color_rows", "row v opens its exposure at color_s + v line_delay_s and is the mean of blur_samples renders at "
                          "color_s + v line_delay_s + (j + 0.5) / blur_samples exposure_s"},
           {"color_jitter", "color_s = t_i + color_offset_s + color_jitter_s (2 U - 1), U from KeyedRng(seed, view, kTime)"}};
+}
+
+KeyValues color_params_for_exposure(const TimingSpec& spec, const std::string& camera, KeyValues params) {
+  if (camera == "ideal" || spec.exposure_s == 0.0) return params;
+  const auto given = [&](const char* key, double wanted) {
+    const auto it = params.find(key);
+    if (it == params.end()) return;
+    char* end = nullptr;
+    const double value = std::strtod(it->second.c_str(), &end);
+    if (end == it->second.c_str() || *end != '\0' || value != wanted)
+      throw Error("--exposure-time " + exact_number(spec.exposure_s) + " fixes the colour camera's exposure; --color-param " +
+                  key + "=" + it->second + " contradicts it");
+  };
+  given("auto_exposure", 0.0);
+  given("exposure_s", spec.exposure_s);
+  params["auto_exposure"] = exact_number(0.0);  // "0"
+  params["exposure_s"] = exact_number(spec.exposure_s);
+  return params;
 }
 
 double color_start_offset(const TimingSpec& spec, std::uint64_t seed, std::uint32_t view) {

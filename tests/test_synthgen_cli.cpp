@@ -268,6 +268,13 @@ TEST(Synthgen, TimedPathWritesColourAndDepthTimestampsApart) {
   EXPECT_EQ(read_text(ds / "rgb.txt"), rgb);
   EXPECT_EQ(read_text(ds / "depth.txt"), depth);
   EXPECT_EQ(read_text(ds / "associations.txt"), assoc);
+  // A cmos camera exposes for exactly --exposure-time: photometric and geometric exposure agree.
+  ASSERT_EQ(run(common + "--fps 30 --exposure-time 0.004 --blur-samples 2 --color-camera cmos -o " + (dir / "cmos").string(),
+                dir.path()).code, 0);
+  const auto cmos = nlohmann::json::parse(read_text(dir / "cmos/dataset.json"));
+  EXPECT_EQ(cmos["color_camera"]["parameters"]["auto_exposure"], 0.0);
+  EXPECT_EQ(cmos["color_camera"]["parameters"]["exposure_s"], 0.004);
+  for (const auto& view : cmos["views"]) EXPECT_EQ(view["color_camera"]["exposure_s"], 0.004);
   // --fps alone: timestamps in seconds, colour and depth together; no --fps: the view index.
   ASSERT_EQ(run(common + "--fps 10 -o " + (dir / "fps").string(), dir.path()).code, 0);
   EXPECT_EQ(read_text(dir / "fps/depth.txt"), "# depth maps\n# timestamp filename\n0 depth/000000.png\n0.1 depth/000001.png\n"
@@ -295,6 +302,8 @@ TEST(Synthgen, NonsenseTimeOptionsExitTwoNamingTheOption) {
       {"--rig path --fps -30", "--fps"},
       {"--rig path --fps 30 --speed 1", "--speed"},
       {"--rig path --fps 30 --line-delay 0.001", "frame period"},  // 48 rows x 1 ms > 33 ms
+      {"--rig path --fps 30 --exposure-time 0.01 --color-camera cmos --color-param auto_exposure=1", "--exposure-time"},
+      {"--rig path --fps 30 --exposure-time 0.01 --color-camera cmos --color-param exposure_s=0.02", "exposure_s=0.02"},
   };
   for (const auto& [args, needle] : cases) {
     const RunResult r = run(args + " --views 2 --width 64 --height 48 -o " + (dir / "out").string(), dir.path());

@@ -16,6 +16,7 @@
 
 #include "synthreg/camera.hpp"
 #include "synthreg/generator/rig.hpp"
+#include "synthreg/params.hpp"
 #include "synthreg/noise/sensor_model.hpp"
 #include "synthreg/raycaster.hpp"
 
@@ -39,6 +40,12 @@ struct TimingSpec {
   /// The "time" block of dataset.json (the parameters and the rules above).
   [[nodiscard]] nlohmann::json to_json(double fps) const;
 };
+
+/// The colour camera's parameters under --exposure-time: a camera other than ideal exposes for
+/// exactly the blur window (auto_exposure=0, exposure_s=E), so the photometric and the geometric
+/// exposure agree. A --color-param auto_exposure=1 or another exposure_s contradicts it:
+/// synthreg::Error naming both. Unchanged without --exposure-time or for the ideal camera.
+[[nodiscard]] KeyValues color_params_for_exposure(const TimingSpec& spec, const std::string& camera, KeyValues params);
 
 /// dt_c of `view`: color_offset_s + color_jitter_s · (2 U - 1), U uniform in (0, 1) from
 /// KeyedRng(seed, view, kTime); no draw when the jitter is 0.
