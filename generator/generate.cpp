@@ -877,7 +877,10 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
   const ColorCamera color_camera(opt.color_camera, color_params_for_exposure(opt.timing, opt.color_camera, opt.color_params));
   if (opt.color_raw && color_camera.is_ideal()) throw Error("--color-raw needs a colour camera other than ideal (--color-camera cmos)");
   opt.problems.validate();
-  opt.timing.check_values(opt.rig.fps > 0 || opt.rig.speed > 0);
+  RigSpec rig_spec = opt.rig;
+  rig_spec.file_times = opt.timing.active() && opt.rig.kind == "file";  // a TUM file's own timestamps
+  check_rig_time(rig_spec);
+  opt.timing.check_values(rig_has_time(rig_spec));
   // A given problem list is read first: a broken one fails before any rendering. Its bytes are
   // read once; a shard carries those bytes (not a later re-read of a file that may have changed).
   std::vector<Problem> problems;
@@ -925,7 +928,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
                           std::move(summary), t_start);
 
   const auto sensor = make_sensor_model(opt.sensor, opt.sensor_params);
-  const Rig rig = make_rig(opt.rig, caster, opt.intrinsics, opt.seed);
+  const Rig rig = make_rig(rig_spec, caster, opt.intrinsics, opt.seed);
   opt.timing.validate(opt.intrinsics.height, rig.fps);
   const std::size_t n_views = rig.T_world_camera.size();
   // The views this run renders: all, or a shard's (docs/cluster.md). Each view is a pure function
@@ -963,7 +966,7 @@ GenerateSummary generate_dataset(const GenerateOptions& opt) {
                                     : ColorRender{};
       capture_view(caster, *sensor, opt.intrinsics, rig.T_world_camera[mine[j]], opt.render, opt.seed, view,
                    chunk_views[j - first], &color_camera, timed ? &timed : nullptr);
-      if (rig.timed()) view_times[mine[j]] = {static_cast<double>(view) / rig.fps, static_cast<double>(view) / rig.fps + dt_color};
+      if (rig.timed()) view_times[mine[j]] = {rig.t_view[mine[j]], rig.t_view[mine[j]] + dt_color};
     }
     summary.seconds_render += seconds_since(t0);
     t0 = Clock::now();

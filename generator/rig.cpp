@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "synthreg/error.hpp"
@@ -144,13 +145,39 @@ double path_fps(const RigSpec& spec, const nlohmann::json& desc) {
   return spec.speed * (spec.views - 1) / length;
 }
 
-std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
+std::vector<Mat4d> from_file(const RigSpec& spec, Rig& rig) {
   if (spec.file.empty()) throw Error("rig 'file' needs a pose file (--poses)");
-  desc["file"] = spec.file.string();
+  rig.description["file"] = spec.file.string();
   if (spec.file.extension() == ".log") return read_log(spec.file);
   std::vector<Mat4d> poses;
-  for (const StampedPose& p : read_tum(spec.file)) poses.push_back(p.T_world_camera);
+  std::vector<double> stamps;
+  for (const StampedPose& p : read_tum(spec.file)) {
+    poses.push_back(p.T_world_camera);
+    stamps.push_back(p.stamp);
+  }
+  if (!spec.file_times) return poses;
+  rig.T_world_camera_after = interpolate_poses(stamps, poses, spec.file.string());
+  double spacing = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < stamps.size(); ++i) spacing = std::min(spacing, stamps[i] - stamps[i - 1]);
+  rig.fps = 1.0 / spacing;
+  rig.t_view = std::move(stamps);
+  rig.description["fps"] = rig.fps;
+  rig.description["time"] = "view i at the file's timestamp; between them interpolated (slerp), held outside; fps = 1 / the "
+                            "shortest spacing";
   return poses;
+}
+
+// The path rig in time: view i at t_i = i / fps, the pose at any instant from the same function.
+void time_path(const RigSpec& spec, std::function<Mat4d(double)> at_frame, Rig& rig) {
+  const double fps = path_fps(spec, rig.description);
+  rig.fps = fps;
+  for (int i = 0; i < spec.views; ++i) rig.t_view.push_back(static_cast<double>(i) / fps);
+  rig.T_world_camera_after = [at_frame = std::move(at_frame), fps](std::size_t view, double dt) {
+    return at_frame(static_cast<double>(view) + dt * fps);
+  };
+  rig.description["fps"] = fps;
+  rig.description["time"] = "view i at t_i = i / fps s; the pose at any t is the same function at tau = t fps";
+  if (spec.speed > 0) rig.description["speed_m_s"] = spec.speed;
 }
 
 }  // namespace
@@ -160,7 +187,33 @@ void check_rig_time(const RigSpec& spec) {
   if (!std::isfinite(spec.speed) || spec.speed < 0) throw Error("rig: --speed must be a finite number > 0 (m/s)");
   if (spec.fps > 0 && spec.speed > 0) throw Error("rig: give --fps or --speed, not both");
   if ((spec.fps > 0 || spec.speed > 0) && spec.kind != "path")
-    throw Error("rig: --fps and --speed need --rig path (a continuous trajectory); the " + spec.kind + " rig has none");
+    throw Error("rig: --fps and --speed need --rig path (a continuous trajectory); the " + spec.kind + " rig has none" +
+                (spec.kind == "file" ? " (a TUM file's own timestamps are used for the colour camera's time options)" : ""));
+  if (spec.file_times && (spec.kind != "file" || spec.file.extension() == ".log"))
+    throw Error("rig: time from a pose file needs --rig file with a TUM (.txt) file; a .log has no timestamps");
+}
+
+bool rig_has_time(const RigSpec& spec) {
+  return spec.fps > 0 || spec.speed > 0 || (spec.file_times && spec.kind == "file" && spec.file.extension() != ".log");
+}
+
+PoseAfterView interpolate_poses(std::vector<double> t_view, std::vector<Mat4d> T_world_camera, const std::string& where) {
+  if (t_view.size() != T_world_camera.size() || t_view.size() < 2)
+    throw Error(where + ": time between poses needs at least 2 stamped poses");
+  for (std::size_t i = 1; i < t_view.size(); ++i)
+    if (!(t_view[i] > t_view[i - 1]))
+      throw Error(where + ": line of pose " + std::to_string(i) + ": timestamps must increase to interpolate between poses");
+  return [t = std::move(t_view), T = std::move(T_world_camera)](std::size_t view, double dt) {
+    if (dt == 0.0) return T[view];
+    const double at = t[view] + dt;
+    if (at <= t.front()) return T.front();
+    if (at >= t.back()) return T.back();
+    const auto k = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), at) - t.begin()) - 1;
+    const double alpha = (at - t[k]) / (t[k + 1] - t[k]);
+    const Eigen::Quaterniond q0(Mat3d(T[k].topLeftCorner<3, 3>())), q1(Mat3d(T[k + 1].topLeftCorner<3, 3>()));
+    const Vec3d p = (1.0 - alpha) * T[k].topRightCorner<3, 1>() + alpha * T[k + 1].topRightCorner<3, 1>();
+    return make_pose(q0.slerp(alpha, q1).toRotationMatrix(), p);
+  };
 }
 
 
@@ -179,16 +232,9 @@ Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsi
   else if (spec.kind == "path") {
     const auto at_frame = path_trajectory(spec, caster, k, seed, rig.description);
     for (int i = 0; i < spec.views; ++i) rig.T_world_camera.push_back(at_frame(static_cast<double>(i)));
-    if (spec.fps > 0 || spec.speed > 0) {
-      rig.fps = path_fps(spec, rig.description);
-      rig.T_world_camera_at_frame = at_frame;
-      rig.description["fps"] = rig.fps;
-      rig.description["time"] = "view i at t_i = i / fps s; the pose at any t is the same function at tau = t fps";
-      if (spec.speed > 0) rig.description["speed_m_s"] = spec.speed;
-    }
-  }
-  else if (spec.kind == "file")
-    rig.T_world_camera = from_file(spec, rig.description);
+    if (spec.fps > 0 || spec.speed > 0) time_path(spec, at_frame, rig);
+  } else if (spec.kind == "file")
+    rig.T_world_camera = from_file(spec, rig);
   else
     throw Error("unknown rig '" + spec.kind + "' (known: ring, sphere, path, file)");
   if (rig.T_world_camera.empty()) throw Error("rig: no poses");

@@ -166,7 +166,8 @@ int main(int argc, char** argv) {
                  "index; docs/sensors.md \"Time\")");
   app.add_option("--speed", opt.rig.speed, "Path rig in time: mean speed along the arc in m/s instead of --fps");
   app.add_option("--line-delay", opt.timing.line_delay_s,
-                 "Colour rolling shutter: row v starts its exposure v x this many seconds after row 0 (needs --fps or --speed)");
+                 "Colour rolling shutter: row v starts its exposure v x this many seconds after row 0 (needs --fps or --speed, or "
+                 "a TUM --poses file, timed by its stamps)");
   app.add_option("--exposure-time", opt.timing.exposure_s,
                  "Colour motion blur: each row integrates over this many seconds; a cmos camera then exposes for exactly "
                  "this long (auto_exposure=0, exposure_s)");
@@ -331,9 +332,12 @@ int main(int argc, char** argv) {
       return 2;
     }
     try {  // the rig's time and the colour camera's: bad values fail before the scene is loaded
-      synthreg::check_rig_time(opt.rig);
-      if (opt.rig.fps > 0) opt.timing.validate(opt.intrinsics.height, opt.rig.fps);  // --speed: fps needs the scene
-      else opt.timing.check_values(opt.rig.speed > 0);
+      synthreg::RigSpec rig = opt.rig;
+      rig.file_times = opt.timing.active() && rig.kind == "file";
+      synthreg::check_rig_time(rig);
+      // --speed and a file's stamps: fps needs the scene or the file
+      if (opt.rig.fps > 0) opt.timing.validate(opt.intrinsics.height, opt.rig.fps);
+      else opt.timing.check_values(synthreg::rig_has_time(rig));
       const synthreg::ColorCamera color_camera(opt.color_camera, opt.color_params);
       (void)synthreg::ColorCamera(opt.color_camera, synthreg::color_params_for_exposure(opt.timing, opt.color_camera,
                                                                                         opt.color_params));

@@ -35,7 +35,7 @@ void TimingSpec::check_values(bool timed_rig) const {
     throw Error("--blur-samples " + std::to_string(blur_samples) + " needs --exposure-time > 0 (the interval to blur over)");
   if (active() && !timed_rig)
     throw Error("--line-delay, --exposure-time, --blur-samples, --color-time-offset and --color-time-jitter need a timed "
-                "rig: --rig path with --fps or --speed");
+                "rig: --rig path with --fps or --speed, or --rig file with a TUM (.txt) pose file");
 }
 
 void TimingSpec::validate(int image_height, double fps) const {
@@ -55,7 +55,8 @@ nlohmann::json TimingSpec::to_json(double fps) const {
           {"blur_samples", blur_samples},
           {"color_offset_s", color_offset_s},
           {"color_jitter_s", color_jitter_s},
-          {"depth_instant", "view i at t_i = i / fps; depth and gt/ are the depth camera's at t_i (global shutter)"},
+          {"depth_instant", "view i at t_i (path: i / fps; file: its timestamp); depth and gt/ are the depth camera's at t_i "
+                            "(global shutter)"},
           {"color_rows", "row v opens its exposure at color_s + v line_delay_s and is the mean of blur_samples renders at "
                          "color_s + v line_delay_s + (j + 0.5) / blur_samples exposure_s"},
           {"color_jitter", "color_s = t_i + color_offset_s + color_jitter_s (2 U - 1), U from KeyedRng(seed, view, kTime)"}};
@@ -107,7 +108,7 @@ void render_color_over_time(const RayCaster& caster, const PinholeIntrinsics& k,
 
 ColorRender timed_color_render(const RayCaster& caster, const PinholeIntrinsics& k, const Rig& rig, std::size_t view,
                                double color_start_dt, const TimingSpec& spec) {
-  if (!rig.timed()) throw Error("timing: the rig has no trajectory in time (--rig path with --fps or --speed)");
+  if (!rig.timed()) throw Error("timing: the rig has no trajectory in time (--rig path with --fps or --speed, or a TUM file)");
   auto scratch = std::make_shared<Frame>();
   return [&caster, &k, &rig, view, color_start_dt, spec, scratch](const Mat4d& T_camera_color, const RenderOptions& options,
                                                                    Frame& out) {

@@ -289,6 +289,43 @@ TEST(Synthgen, TimedPathWritesColourAndDepthTimestampsApart) {
   EXPECT_EQ(read_text(dir / "plain/trajectory.log"), read_text(dir / "fps/trajectory.log"));
 }
 
+// A TUM pose file's own timestamps time the views when a colour time option is given.
+TEST(Synthgen, TumPoseFileTimesTheColourCamera) {
+  test::TempDir dir("sg_time_file");
+  const std::string common = "--width 64 --height 48 --fx 52.5 --fy 52.5 -q ";
+  ASSERT_EQ(run(common + "--rig path --views 3 --arc 20 -o " + (dir / "src").string(), dir.path()).code, 0);
+  // The path's poses restamped 0.05 s apart, from a TUM-like start.
+  std::istringstream in(read_text(dir / "src/groundtruth.txt"));
+  std::string poses, line;
+  const std::vector<std::string> stamps = {"1305031102.175304", "1305031102.225304", "1305031102.275304"};
+  for (std::size_t i = 0; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    poses += stamps[i++] + line.substr(line.find(' ')) + "\n";
+  }
+  test::write_text(dir / "poses.txt", poses);
+  const std::string file = "--rig file --poses " + (dir / "poses.txt").string() + " ";
+  ASSERT_EQ(run(common + file + "--color-time-offset 0.01 --exposure-time 0.004 --blur-samples 2 -o " + (dir / "ds").string(),
+                dir.path()).code, 0);
+  const auto poses_out = read_tum(dir / "ds/groundtruth.txt");
+  std::istringstream rgb(read_text(dir / "ds/rgb.txt"));
+  std::getline(rgb, line), std::getline(rgb, line);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(poses_out[i].stamp, std::stod(stamps[i]));
+    ASSERT_TRUE(std::getline(rgb, line));
+    EXPECT_EQ(line, exact_number(std::stod(stamps[i]) + 0.01) + " rgb/00000" + std::to_string(i) + ".png");
+  }
+  // Without a time option a file rig's timestamps stay the view index.
+  ASSERT_EQ(run(common + file + "-o " + (dir / "plain").string(), dir.path()).code, 0);
+  EXPECT_EQ(read_tum(dir / "plain/groundtruth.txt")[2].stamp, 2.0);
+  // A .log has no timestamps.
+  test::write_text(dir / "poses.log", read_text(dir / "src/trajectory.log"));
+  const RunResult r = run(common + "--rig file --poses " + (dir / "poses.log").string() + " --color-time-offset 0.01 -o " +
+                              (dir / "log").string(), dir.path());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find(".log has no timestamps"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir / "log"));
+}
+
 TEST(Synthgen, NonsenseTimeOptionsExitTwoNamingTheOption) {
   test::TempDir dir("sg_time_bad");
   const std::vector<std::pair<std::string, std::string>> cases = {

@@ -306,3 +306,20 @@ TEST(Time, ColourJitterIsSeededPerViewAndBounded) {
   EXPECT_GT(hi, 0.0115);
   EXPECT_NE(color_start_offset(s, 1, 5), color_start_offset(s, 2, 5));
 }
+
+TEST(Time, FilePosesAreInterpolatedBetweenTheirTimestamps) {
+  // Two stamped poses 0.1 s apart: 0.2 rad about y and 1 m along x between them.
+  const Mat4d a = make_pose(Mat3d::Identity(), Vec3d(0, 0, 0));
+  const Mat4d b = make_pose(Eigen::AngleAxisd(0.2, Vec3d::UnitY()).toRotationMatrix(), Vec3d(1, 0, 0));
+  const PoseAfterView at = interpolate_poses({5.0, 5.1}, {a, b}, "poses.txt");
+  EXPECT_EQ(at(0, 0.0), a);
+  EXPECT_EQ(at(1, 0.0), b);
+  const Mat4d quarter = at(0, 0.025);  // a quarter of the way: 0.05 rad, 0.25 m
+  const Mat4d expected = make_pose(Eigen::AngleAxisd(0.05, Vec3d::UnitY()).toRotationMatrix(), Vec3d(0.25, 0, 0));
+  EXPECT_LT((quarter - expected).norm(), 1e-12);
+  EXPECT_LT((at(1, -0.075) - expected).norm(), 1e-12) << "the same instant from the other view";
+  EXPECT_EQ(at(0, -1.0), a) << "held before the first stamp";
+  EXPECT_EQ(at(1, 0.5), b) << "held after the last";
+  EXPECT_THROW((void)interpolate_poses({5.0, 5.0}, {a, b}, "poses.txt"), Error);
+  EXPECT_THROW((void)interpolate_poses({5.0}, {a}, "poses.txt"), Error);
+}

@@ -2,7 +2,8 @@
 // Time in an image dataset (docs/sensors.md "Time"): the colour camera's rolling shutter and
 // motion blur, and the colour-depth time offset of an unsynchronised RGB-D sensor (Kinect v1).
 //
-// Instants are seconds after the view's depth instant t_i = i / fps (Rig::timed). The colour
+// Instants are seconds after the view's depth instant t_i (Rig::timed: i / fps on the path rig,
+// the file's timestamp on a TUM file rig). The colour
 // frame starts at dt_c = color_offset + jitter draw; row v opens its exposure at
 // dt_c + v · line_delay (a rolling shutter, Liang et al. 2008, "Analysis and compensation of
 // rolling shutter effect", IEEE TIP 17(8)) and integrates for exposure_s: its colour is the
