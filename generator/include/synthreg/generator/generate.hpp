@@ -57,7 +57,7 @@ struct GenerateOptions {
   std::string camera = "kinect_v1";          ///< preset name, or "custom"
   RigSpec rig;
   /// Rolling shutter, motion blur and colour-depth offset of the colour camera (needs a timed
-  /// rig: rig.fps or rig.speed); default: none, the colour at the depth instant.
+  /// rig: rig.fps or rig.speed, or a TUM file rig); default: none, the colour at the depth instant.
   TimingSpec timing;
   std::string sensor = "ideal";               ///< an image model, or a scan model (vlp16, hdl64, tls: writes scan/)
   SensorParams sensor_params;
