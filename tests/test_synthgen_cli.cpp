@@ -240,7 +240,7 @@ TEST(Synthgen, TimedPathWritesColourAndDepthTimestampsApart) {
   test::TempDir dir("sg_time");
   const std::string common = "--rig path --views 3 --arc 30 --width 64 --height 48 --fx 52.5 --fy 52.5 -q ";
   const RunResult r = run(common + "--sensor kinect_v1 --fps 30 --color-time-offset 0.012 --color-time-jitter 0.002 "
-                                   "--line-delay 20e-6 --exposure-time 0.004 --blur-samples 3 -o " + (dir / "ds").string(),
+                                   "--line-delay 20e-6 --exposure-time 0.004 --blur-samples 3 -j 2 -o " + (dir / "ds").string(),
                           dir.path());
   ASSERT_EQ(r.code, 0) << r.out;
   const fs::path ds = dir / "ds";
@@ -268,6 +268,11 @@ TEST(Synthgen, TimedPathWritesColourAndDepthTimestampsApart) {
   EXPECT_EQ(read_text(ds / "rgb.txt"), rgb);
   EXPECT_EQ(read_text(ds / "depth.txt"), depth);
   EXPECT_EQ(read_text(ds / "associations.txt"), assoc);
+  // The same at one thread and at two, byte for byte.
+  ASSERT_EQ(run(common + "--sensor kinect_v1 --fps 30 --color-time-offset 0.012 --color-time-jitter 0.002 --line-delay 20e-6 "
+                         "--exposure-time 0.004 --blur-samples 3 -j 1 -o " + (dir / "j1").string(), dir.path()).code, 0);
+  ASSERT_EQ(files_under(ds), files_under(dir / "j1"));
+  for (const fs::path& f : files_under(ds)) EXPECT_EQ(read_text(ds / f), read_text(dir / "j1" / f)) << f;
   // A cmos camera exposes for exactly --exposure-time: photometric and geometric exposure agree.
   ASSERT_EQ(run(common + "--fps 30 --exposure-time 0.004 --blur-samples 2 --color-camera cmos -o " + (dir / "cmos").string(),
                 dir.path()).code, 0);
