@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "synthreg/error.hpp"
@@ -102,9 +103,10 @@ std::vector<Mat4d> sphere(const RigSpec& spec, const RayCaster& caster, const Pi
 
 // A hand-held-like path: an arc around the scene with low-frequency wobble in radius, height
 // and gaze, seeded so that it is reproducible. The wobble is a sum of three sines per channel
-// with seeded phases, so position and orientation are smooth in the view index.
-std::vector<Mat4d> path(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed,
-                        nlohmann::json& desc) {
+// with seeded phases, so position and orientation are smooth in the frame time tau (view i at
+// tau = i): the views and every instant between them come from this one function.
+std::function<Mat4d(double)> path_trajectory(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k,
+                                             std::uint64_t seed, nlohmann::json& desc) {
   RigSpec ring_spec = spec;
   nlohmann::json ring_desc;
   ring_spec.views = 16;
@@ -113,54 +115,126 @@ std::vector<Mat4d> path(const RigSpec& spec, const RayCaster& caster, const Pinh
   const double height = ring_desc["height"].get<double>();
   const Frame3 f = scene_frame(caster.scene());
   const KeyedRng rng(seed, 0, RngStream::kRig);
-  auto wobble = [&](int channel, double s) {
+  const auto wobble = [rng](int channel, double s) {
     double w = 0.0;
     for (int h = 1; h <= 3; ++h)
       w += std::sin(2.0 * kPi * (h * s + rng.uniform(static_cast<std::uint64_t>(channel), static_cast<std::uint32_t>(h)))) / h;
     return w / 1.8333;  // normalised so |w| <= 1
   };
-  std::vector<Mat4d> poses;
+  desc["radius"] = radius;
+  desc["height"] = height;
+  desc["arc_deg"] = spec.arc_deg;
   const double arc = spec.arc_deg * kPi / 180.0;
-  for (int i = 0; i < spec.views; ++i) {
-    const double s = spec.views > 1 ? static_cast<double>(i) / (spec.views - 1) : 0.0;
+  const int views = spec.views;
+  return [=](double tau) {
+    const double s = views > 1 ? tau / (views - 1) : 0.0;
     const double a = arc * s;
     const double r = radius * (1.0 + 0.1 * wobble(0, s));
     const Vec3d eye = f.center + Vec3d(r * std::cos(a), height + 0.05 * f.bounding_radius * wobble(1, s), r * std::sin(a));
     const Vec3d gaze = f.center + 0.1 * f.bounding_radius * Vec3d(wobble(2, s), wobble(3, s), wobble(4, s));
-    poses.push_back(look_at(eye, gaze, kUp));
+    return look_at(eye, gaze, kUp);
+  };
+}
+
+// --fps or --speed (RigSpec) as views per second: speed over the nominal arc length radius · arc.
+double path_fps(const RigSpec& spec, const nlohmann::json& desc) {
+  if (spec.speed == 0.0) return spec.fps;
+  const double length = desc["radius"].get<double>() * std::abs(spec.arc_deg) * kPi / 180.0;
+  if (spec.views < 2 || !(length > 0.0))
+    throw Error("rig: --speed needs a path of at least 2 views along a non-zero arc (--views, --arc)");
+  return spec.speed * (spec.views - 1) / length;
+}
+
+std::vector<Mat4d> from_file(const RigSpec& spec, Rig& rig) {
+  if (spec.file.empty()) throw Error("rig 'file' needs a pose file (--poses)");
+  rig.description["file"] = spec.file.string();
+  if (spec.file.extension() == ".log") return read_log(spec.file);
+  std::vector<Mat4d> poses;
+  std::vector<double> stamps;
+  for (const StampedPose& p : read_tum(spec.file)) {
+    poses.push_back(p.T_world_camera);
+    stamps.push_back(p.stamp);
   }
-  desc["radius"] = radius;
-  desc["height"] = height;
-  desc["arc_deg"] = spec.arc_deg;
+  if (!spec.file_times) return poses;
+  rig.T_world_camera_after = interpolate_poses(stamps, poses, spec.file.string());
+  double spacing = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 1; i < stamps.size(); ++i) spacing = std::min(spacing, stamps[i] - stamps[i - 1]);
+  rig.fps = 1.0 / spacing;
+  rig.t_view = std::move(stamps);
+  rig.description["fps"] = rig.fps;
+  rig.description["time"] = "view i at the file's timestamp; between them interpolated (slerp), held outside; fps = 1 / the "
+                            "shortest spacing";
   return poses;
 }
 
-std::vector<Mat4d> from_file(const RigSpec& spec, nlohmann::json& desc) {
-  if (spec.file.empty()) throw Error("rig 'file' needs a pose file (--poses)");
-  desc["file"] = spec.file.string();
-  if (spec.file.extension() == ".log") return read_log(spec.file);
-  std::vector<Mat4d> poses;
-  for (const StampedPose& p : read_tum(spec.file)) poses.push_back(p.T_world_camera);
-  return poses;
+// The path rig in time: view i at t_i = i / fps, the pose at any instant from the same function.
+void time_path(const RigSpec& spec, std::function<Mat4d(double)> at_frame, Rig& rig) {
+  const double fps = path_fps(spec, rig.description);
+  rig.fps = fps;
+  for (int i = 0; i < spec.views; ++i) rig.t_view.push_back(static_cast<double>(i) / fps);
+  rig.T_world_camera_after = [at_frame = std::move(at_frame), fps](std::size_t view, double dt) {
+    return at_frame(static_cast<double>(view) + dt * fps);
+  };
+  rig.description["fps"] = fps;
+  rig.description["time"] = "view i at t_i = i / fps s; the pose at any t is the same function at tau = t fps";
+  if (spec.speed > 0) rig.description["speed_m_s"] = spec.speed;
 }
 
 }  // namespace
+
+void check_rig_time(const RigSpec& spec) {
+  if (!std::isfinite(spec.fps) || spec.fps < 0) throw Error("rig: --fps must be a finite number > 0 (views per second)");
+  if (!std::isfinite(spec.speed) || spec.speed < 0) throw Error("rig: --speed must be a finite number > 0 (m/s)");
+  if (spec.fps > 0 && spec.speed > 0) throw Error("rig: give --fps or --speed, not both");
+  if ((spec.fps > 0 || spec.speed > 0) && spec.kind != "path")
+    throw Error("rig: --fps and --speed need --rig path (a continuous trajectory); the " + spec.kind + " rig has none" +
+                (spec.kind == "file" ? " (a TUM file's own timestamps are used for the colour camera's time options)" : ""));
+  if (spec.file_times && (spec.kind != "file" || spec.file.extension() == ".log"))
+    throw Error("rig: time from a pose file needs --rig file with a TUM (.txt) file; a .log has no timestamps");
+}
+
+bool rig_has_time(const RigSpec& spec) {
+  return spec.fps > 0 || spec.speed > 0 || (spec.file_times && spec.kind == "file" && spec.file.extension() != ".log");
+}
+
+PoseAfterView interpolate_poses(std::vector<double> t_view, std::vector<Mat4d> T_world_camera, const std::string& where) {
+  if (t_view.size() != T_world_camera.size() || t_view.size() < 2)
+    throw Error(where + ": time between poses needs at least 2 stamped poses");
+  for (std::size_t i = 1; i < t_view.size(); ++i)
+    if (!(t_view[i] > t_view[i - 1]))
+      throw Error(where + ": line of pose " + std::to_string(i) + ": timestamps must increase to interpolate between poses");
+  return [t = std::move(t_view), T = std::move(T_world_camera)](std::size_t view, double dt) {
+    if (dt == 0.0) return T[view];
+    const double at = t[view] + dt;
+    if (at <= t.front()) return T.front();
+    if (at >= t.back()) return T.back();
+    const auto k = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), at) - t.begin()) - 1;
+    const double alpha = (at - t[k]) / (t[k + 1] - t[k]);
+    const Eigen::Quaterniond q0(Mat3d(T[k].topLeftCorner<3, 3>())), q1(Mat3d(T[k + 1].topLeftCorner<3, 3>()));
+    const Vec3d p = (1.0 - alpha) * T[k].topRightCorner<3, 1>() + alpha * T[k + 1].topRightCorner<3, 1>();
+    return make_pose(q0.slerp(alpha, q1).toRotationMatrix(), p);
+  };
+}
+
 
 Rig make_rig(const RigSpec& spec, const RayCaster& caster, const PinholeIntrinsics& k, std::uint64_t seed) {
   if (spec.kind != "file" && (spec.views < 1 || spec.views > 100000))
     throw Error("rig: --views must be between 1 and 100000 (got " + std::to_string(spec.views) + ")");
   if (!std::isfinite(spec.radius) || spec.radius < 0) throw Error("rig: --rig-radius must be a finite number >= 0");
   if (!std::isfinite(spec.height)) throw Error("rig: --rig-height must be finite");
+  check_rig_time(spec);
   Rig rig;
   rig.description["kind"] = spec.kind;
   if (spec.kind == "ring")
     rig.T_world_camera = ring(spec, caster, k, rig.description);
   else if (spec.kind == "sphere")
     rig.T_world_camera = sphere(spec, caster, k, rig.description);
-  else if (spec.kind == "path")
-    rig.T_world_camera = path(spec, caster, k, seed, rig.description);
-  else if (spec.kind == "file")
-    rig.T_world_camera = from_file(spec, rig.description);
+  else if (spec.kind == "path") {
+    const auto at_frame = path_trajectory(spec, caster, k, seed, rig.description);
+    for (int i = 0; i < spec.views; ++i) rig.T_world_camera.push_back(at_frame(static_cast<double>(i)));
+    if (spec.fps > 0 || spec.speed > 0) time_path(spec, at_frame, rig);
+  } else if (spec.kind == "file")
+    rig.T_world_camera = from_file(spec, rig);
   else
     throw Error("unknown rig '" + spec.kind + "' (known: ring, sphere, path, file)");
   if (rig.T_world_camera.empty()) throw Error("rig: no poses");
