@@ -606,17 +606,18 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     else frame.clear_pixel(i);
   };
   const bool measurement = options.buffers == RenderBuffers::kColorMeasurement;
-  const auto make_hit = [&](const Vec3d& dc, std::uint32_t geom, std::uint32_t prim, float t_embree, float bu, float bv,
-                            const Vec3f& ng) {
+  // `pose`: the pose of the hit's image row (one for the frame, or one per row: rolling shutter).
+  const auto make_hit = [&](const RowPose& pose, const Vec3d& dc, std::uint32_t geom, std::uint32_t prim, float t_embree, float bu,
+                            float bv, const Vec3f& ng) {
     PbrHit h;
-    h.d = cam.R_world_camera * dc;
+    h.d = pose.R_world_camera * dc;
     h.dir_len = dc.norm();
     h.geom = geom;
     h.prim = prim;
     h.r = measurement && geom != sphere_geometry ? resolve_float(h.d, geom, prim, bu, bv, t_embree, ng)
-                                                 : resolve(cam.origin, h.d, geom, prim, t_embree);
+                                                 : resolve(pose.origin, h.d, geom, prim, t_embree);
     h.hit = h.r.t > 0.0 && std::isfinite(h.r.t);  // else the camera centre on a surface: nothing seen
-    h.p = cam.origin + h.r.t * h.d;
+    h.p = pose.origin + h.r.t * h.d;
     return h;
   };
   if (options.path == RayPath::kSingle) {
@@ -624,11 +625,12 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
       for (int u = tu; u < std::min(tu + kTile, k.width); ++u) {
         const std::size_t i = frame.index(u, v);
         const Vec3d dc = cam.camera_dir(u, v);
-        RTCRayHit rh = single_ray(cam.origin, cam.R_world_camera * dc, near_clip, std::numeric_limits<double>::infinity());
+        const RowPose& pose = cam.row(v);
+        RTCRayHit rh = single_ray(pose.origin, pose.R_world_camera * dc, near_clip, std::numeric_limits<double>::infinity());
         rtcIntersect1(rtc, &ctx, &rh);
         const PbrHit hit = rh.hit.geomID == RTC_INVALID_GEOMETRY_ID
                                ? PbrHit{}
-                               : make_hit(dc, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, rh.hit.u, rh.hit.v,
+                               : make_hit(pose, dc, rh.hit.geomID, rh.hit.primID, rh.ray.tfar, rh.hit.u, rh.hit.v,
                                           Vec3f(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
         if (!hit.hit) {
           clear(i);
@@ -641,7 +643,7 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
           rtcOccluded1(rtc, &ctx, &ray);
           if (ray.tfar >= 0.f) visible |= std::uint64_t{1} << l;  // Embree sets tfar = -inf when blocked
         }
-        shade_pixel_pbr(frame, i, hit, visible, cam.R_camera_world, options, lights);
+        shade_pixel_pbr(frame, i, hit, visible, pose.R_camera_world, options, lights);
       }
     return;
   }
@@ -656,7 +658,7 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     for (int j = 0; j < 16; ++j) {
       hits[j].hit = false;
       if (valid[j] && rh.hit.geomID[j] != RTC_INVALID_GEOMETRY_ID)
-        hits[j] = make_hit(cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j],
+        hits[j] = make_hit(cam.row(v0 + j / kBlock), cam.camera_dir(u0 + j % kBlock, v0 + j / kBlock), rh.hit.geomID[j], rh.hit.primID[j], rh.ray.tfar[j],
                            rh.hit.u[j], rh.hit.v[j], Vec3f(rh.hit.Ng_x[j], rh.hit.Ng_y[j], rh.hit.Ng_z[j]));
     }
     std::uint64_t visible[16] = {};
@@ -679,7 +681,7 @@ void RayCaster::Impl::render_pbr_tile(Frame& frame, const CameraRays& cam, int t
     for (int j = 0; j < 16; ++j) {
       if (!valid[j]) continue;
       const std::size_t i = frame.index(u0 + j % kBlock, v0 + j / kBlock);
-      if (hits[j].hit) shade_pixel_pbr(frame, i, hits[j], visible[j], cam.R_camera_world, options, lights);
+      if (hits[j].hit) shade_pixel_pbr(frame, i, hits[j], visible[j], cam.row(v0 + j / kBlock).R_camera_world, options, lights);
       else clear(i);
     }
   }
