@@ -1,5 +1,5 @@
 # synthreg_evaluator: regeval's metrics, statistics, result readers and reports; and the regeval
-# tool. Depends on the core library only (DESIGN.md).
+# tool. Depends on the core library only (docs/architecture.md).
 file(GLOB SYNTHREG_EVALUATOR_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SYNTHREG_EVALUATOR_SOURCES EXCLUDE REGEX "regeval_main\\.cpp$")
 if(SYNTHREG_EVALUATOR_SOURCES)

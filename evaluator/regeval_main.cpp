@@ -1,5 +1,5 @@
 // regeval: scores the outputs of registration and depth-refinement methods against a
-// synthgen dataset's exact ground truth (DESIGN.md; docs/evaluation.md).
+// synthgen dataset's exact ground truth (docs/evaluation.md).
 #include <CLI/CLI.hpp>
 
 #include <cstdio>

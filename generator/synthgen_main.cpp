@@ -1,4 +1,4 @@
-// synthgen: mesh scene -> dataset with exact ground truth (DESIGN.md, dataset format v1).
+// synthgen: mesh scene -> dataset with exact ground truth (docs/dataset_format.md).
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 

@@ -1,5 +1,4 @@
-// Kinect v1 structured-light model. Formulas and their sources: docs/sensors/kinect_v1.md and
-// /work/shared/reference/sensors.md §2.1.
+// Kinect v1 structured-light model. Formulas and their sources: docs/sensors/kinect_v1.md.
 #include "synthreg/noise/kinect_v1.hpp"
 
 #include <algorithm>

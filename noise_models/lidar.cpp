@@ -1,5 +1,5 @@
 // Spinning multi-beam LiDAR and the beam measurement every scan model shares
-// (docs/sensors/lidar.md; parameters and sources in ../shared/reference/sensors.md §2.4).
+// (docs/sensors/lidar.md, with the parameters and their sources).
 #include "synthreg/noise/lidar.hpp"
 
 #include <algorithm>

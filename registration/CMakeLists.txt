@@ -1,5 +1,5 @@
 # synthreg_registration: the ICP family, GICP, colored ICP, IKCP pose and depth refinement,
-# multi-view merging; and the regrun tool. Depends on the core library only (DESIGN.md).
+# multi-view merging; and the regrun tool. Depends on the core library only (docs/architecture.md).
 file(GLOB SYNTHREG_REGISTRATION_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER SYNTHREG_REGISTRATION_SOURCES EXCLUDE REGEX "regrun_main\\.cpp$")
 add_library(synthreg_registration ${SYNTHREG_REGISTRATION_SOURCES})

@@ -1,5 +1,5 @@
 // regrun: run registration methods over a dataset's problems and write results/<method>/
-// (DESIGN.md "Problems and results"; docs/regrun.md).
+// (docs/regrun.md).
 #include <CLI/CLI.hpp>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>

@@ -31,7 +31,7 @@ using Bytes = std::vector<std::uint8_t>;
 /// The whole file as a string (binary mode); empty if it cannot be read.
 [[nodiscard]] std::string read_text(const std::filesystem::path& path);
 /// A results/<method>/estimates.csv without its runtime_s column, the one field that may differ
-/// between two runs of the same problems (DESIGN.md; regrun's determinism and --resume tests).
+/// between two runs of the same problems (docs/regrun.md; regrun's determinism and --resume tests).
 [[nodiscard]] std::string without_runtime(const std::filesystem::path& estimates_csv);
 /// Writes `text` byte for byte (binary mode).
 void write_text(const std::filesystem::path& path, const std::string& text);

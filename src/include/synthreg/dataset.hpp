@@ -1,5 +1,5 @@
 #pragma once
-// Reading a dataset written by synthgen (DESIGN.md "Dataset format (v1)"): image datasets
+// Reading a dataset written by synthgen (docs/dataset_format.md): image datasets
 // (RGB-D, intrinsics, per-view T_world_camera) and scan datasets ("output": "scan", LiDAR / TLS,
 // per-view T_world_sensor and scan/NNNNNN.ply; docs/dataset_format.md "Scans"). The registration
 // and evaluation stages use this, never the generator's internals.

@@ -1,5 +1,5 @@
 #pragma once
-// Binary little-endian PLY point clouds with the vertex properties DESIGN.md names.
+// Binary little-endian PLY point clouds with the vertex properties docs/dataset_format.md names.
 #include <cstdint>
 #include <filesystem>
 #include <vector>

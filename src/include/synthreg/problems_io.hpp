@@ -1,5 +1,5 @@
 #pragma once
-// problems.csv (DESIGN.md "Problems and results"): one registration problem per row. Here in the
+// problems.csv (docs/dataset_format.md "problems.csv"): one registration problem per row. Here in the
 // core library because the generator writes it and the registration and evaluation stages read it.
 #include <cstdint>
 #include <filesystem>

@@ -1,5 +1,5 @@
 #pragma once
-// What a registration method writes into results/<method>/ (DESIGN.md "Problems and results"),
+// What a registration method writes into results/<method>/ (docs/regrun.md),
 // and what regeval reads. Writers here; tolerant readers (a broken row becomes an
 // invalid_output row with its reason, never an exception) live beside them.
 #include <cstdint>

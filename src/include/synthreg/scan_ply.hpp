@@ -1,5 +1,5 @@
 #pragma once
-// LiDAR / TLS scans (DESIGN.md: scan/000000.ply) and their binary little-endian PLY file:
+// LiDAR / TLS scans (docs/dataset_format.md: scan/000000.ply) and their binary little-endian PLY file:
 // vertex properties x y z intensity ring azimuth time range_gt range instance, in the sensor
 // frame (x forward, y left, z up). Types: float, except ring and instance (ushort).
 #include <cstdint>

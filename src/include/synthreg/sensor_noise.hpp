@@ -1,7 +1,7 @@
 #pragma once
 // Depth-sensor noise formulas as pure functions, shared by the generator's noise models (which
 // draw noise with them) and the registration stage (which weights points by them), so each
-// formula lives in one place. Sources: docs/sensors.md and /work/shared/reference/sensors.md.
+// formula lives in one place. Sources: docs/sensors.md and docs/sensors/.
 // Units: metres and radians; θ is the incidence angle between the ray and the surface normal.
 #include <string>
 

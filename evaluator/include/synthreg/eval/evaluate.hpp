@@ -1,5 +1,5 @@
 #pragma once
-// regeval's evaluation: reads results/<method>/ folders (DESIGN.md "Problems and results"),
+// regeval's evaluation: reads results/<method>/ folders (docs/evaluation.md),
 // the dataset each ran on, and scores every output against the exact ground truth.
 // docs/evaluation.md defines every quantity here.
 #include <set>

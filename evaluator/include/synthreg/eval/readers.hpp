@@ -1,6 +1,6 @@
 #pragma once
 // Readers for the other result formats regeval accepts (docs/evaluation.md "Inputs"), all
-// tolerant in the sense of DESIGN.md: a broken entry becomes an issue or an invalid_output
+// tolerant in the sense of docs/evaluation.md: a broken entry becomes an issue or an invalid_output
 // row with its reason. estimates.csv and iterations.csv are read by synthreg/results_io.hpp.
 #include <optional>
 #include <set>

@@ -1,6 +1,6 @@
 #pragma once
-// The capture loop and the dataset writer: scene + rig + sensor -> dataset folder (format v1,
-// DESIGN.md). In memory, `capture_view` gives the same exact frame and measurement that the
+// The capture loop and the dataset writer: scene + rig + sensor -> dataset folder
+// (docs/dataset_format.md). In memory, `capture_view` gives the same exact frame and measurement that the
 // files hold, so tests and other modules can make fixtures without touching disk.
 #include <cstdint>
 #include <filesystem>

@@ -1,5 +1,5 @@
 #pragma once
-// Registration problems (DESIGN.md "Problems and results"): view pairs with controlled overlap
+// Registration problems (docs/dataset_format.md "problems.csv"): view pairs with controlled overlap
 // and initial misplacement. A problem registers source view i onto target view j; T_init is the
 // misplacement applied to the source after it is put at its true place in the target frame, so
 // a method starts from T_init · T_gt and reports its full source→target estimate.

@@ -1,6 +1,6 @@
 #pragma once
 // Continuous-wave time-of-flight camera (Kinect v2 class, AMCW). Notes and sources:
-// docs/sensors/tof.md and /work/shared/reference/sensors.md §2.3.
+// docs/sensors/tof.md.
 #include <array>
 
 #include "synthreg/noise/sensor_model.hpp"

@@ -1,6 +1,6 @@
 #pragma once
 // Clouds from a dataset's files: a view's measured depth back-projected with the intrinsics
-// (DESIGN.md: pixel (u, v) has the ray ((u − cx)/fx, (v − cy)/fy, 1)), its colour made linear,
+// (docs/dataset_format.md: pixel (u, v) has the ray ((u − cx)/fx, (v − cy)/fy, 1)), its colour made linear,
 // and a per-point anisotropic sensor covariance (docs/ikcp.md "Measurement model"):
 //   C = σ_r² r rᵀ + σ_l² (I − r rᵀ),  r the unit ray,
 // where σ_r = σ_a(z, θ)·|ray_z1| is the z-depth noise σ_a of the dataset's sensor model carried
