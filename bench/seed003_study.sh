@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Seed 003's comparison on our data (docs/results/seed003.md, issue 6): the seed's method set
+# The Comparative Evaluation thesis's comparison on our data (docs/results/seed003.md, issue 6): the thesis's method set
 # (ICP point-to-point, point-to-plane, multi-scale ICP, FPFH + RANSAC, FGR) plus ours (GICP, IKCP
 # K = 10, and the global + local pipelines the seed's limitations section recommends) on the bundled
 # scenes under each SENSOR, thesis protocol (misplacements up to 60° and 0.5 m per axis).
@@ -44,7 +44,7 @@ for scene in "${scenes[@]}"; do
     awk -v keep="$PROBLEMS" '/^#|^id,/ {print; next} kept < keep {print; kept++}' "$ds/problems.csv" > "$ds/problems.csv.tmp"
     mv "$ds/problems.csv.tmp" "$ds/problems.csv"
     # Local methods (and the local stage of a pipeline) on VOXEL-downsampled clouds; ransac and fgr
-    # prepare their own 5 cm clouds (seed 003's preset).
+    # prepare their own 5 cm clouds (the Comparative Evaluation thesis's preset).
     params=()
     IFS=, read -ra list <<< "$METHODS"
     for m in "${list[@]}"; do params+=(--param "$m.preprocess.voxel_size=$voxel"); done

@@ -7,7 +7,7 @@
 #   BUILD_DIR defaults to build, OUT_DIR to /tmp/sensor_study, METHODS to every local method,
 #   the image size to 320x240, VOXEL to 0.02 m: every method gets the same clouds, downsampled
 #   at VOXEL by regrun (`--param M.preprocess.voxel_size`; IKCP's own default is 0.02 m too),
-#   as seed 001 compares methods on one downsampled input. (Without it the ICP family runs on
+#   as the IKCP paper compares methods on one downsampled input. (Without it the ICP family runs on
 #   all 76,800 points of a 320x240 view: the 9-method kinect_v1 study then used more than an
 #   hour of CPU without finishing on the 2-core machine.)
 #   ITERS (default: the methods' own) caps max_iterations per distance stage of the ICP family

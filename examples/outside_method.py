@@ -56,7 +56,7 @@ def read_problems(dataset):
 
 def view_cloud(dataset, view, voxel):
     """The measured cloud of one view (cloud/NNNNNN.ply, camera frame), voxel-downsampled, with
-    normals and FPFH features (seed 003's radii relative to the voxel)."""
+    normals and FPFH features (the Comparative Evaluation thesis's radii relative to the voxel)."""
     cloud = o3d.io.read_point_cloud(str(dataset / "cloud" / f"{view:06d}.ply"))
     if cloud.is_empty():
         raise SystemExit(f"{dataset}/cloud/{view:06d}.ply: no points")

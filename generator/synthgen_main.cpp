@@ -220,7 +220,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lambert", "albedo", "pbr"}))
       ->capture_default_str();
   std::vector<double> rot_range, trans_range;
-  app.add_option("--protocol", opt.problems.protocol, "Registration problems: thesis (seed 003) | fontana | grid")
+  app.add_option("--protocol", opt.problems.protocol, "Registration problems: thesis (the Comparative Evaluation thesis) | fontana | grid")
       ->check(CLI::IsMember({"thesis", "fontana", "grid"}))
       ->capture_default_str();
   app.add_option("--min-overlap", opt.problems.min_overlap, "Problems only for pairs with at least this overlap")->capture_default_str();

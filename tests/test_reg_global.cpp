@@ -133,7 +133,7 @@ TEST_F(RegGlobal, FpfhEqualsOpen3dOnARoomView) {
   const fs::path ply = dir_->path() / "fpfh_view.ply";
   const Cloud cloud = through_ply(feature_view(0), ply);
   ASSERT_GT(cloud.size(), 500u);
-  // seed 003's hybrid search (0.25 m, 100 nearest): the acceptance, each unit-L2
+  // the Comparative Evaluation thesis's hybrid search (0.25 m, 100 nearest): the acceptance, each unit-L2
   // descriptor within 1e-4. Where the 100th and 101st neighbours are equally far (voxel centroids
   // of a pixel grid are nearly a lattice) the two KD-trees may keep different ones, so a few
   // descriptors differ slightly; the test below without truncation shows that is all there is.
@@ -331,7 +331,7 @@ RoomPair room_pair(const Dataset& d) {
   p.source = exact_view_cloud(d, 0);
   p.target = exact_view_cloud(d, 1);
   p.T_gt = d.T_target_source(0, 1);
-  // seed 003's thesis protocol at its far end: 45° about a tilted axis, 0.52 m, about the target camera.
+  // the Comparative Evaluation thesis's thesis protocol at its far end: 45° about a tilted axis, 0.52 m, about the target camera.
   p.T_guess = pose(45.0, Vec3d(0.2, 1.0, -0.3), Vec3d(0.3, -0.3, 0.3)) * p.T_gt;
   return p;
 }

@@ -1,8 +1,8 @@
-// Seed 002 end to end (docs/results/seed002.md): a sparse vlp16 scan registered onto a dense
-// tls scan of the street scene after seed 002's CloudCompare noise filter (k = 6 neighbours,
+// Barnwal et al. 2024 end to end (docs/results/seed002.md): a sparse vlp16 scan registered onto a dense
+// tls scan of the street scene after Barnwal et al.'s CloudCompare noise filter (k = 6 neighbours,
 // relative error 1) and voxel resampling, synthgen → regrun → true pose error. Small: three
 // stations per sensor, tls at a 0.5° step, the six vlp16 → tls problems, misplacements ≤ 5° /
-// 0.2 m (seed 002 starts "roughly aligned").
+// 0.2 m (Barnwal et al. 2024 starts "roughly aligned").
 //
 // Tolerance from the sensor noise: the vlp16 range σ is 0.03 m per point. Measured (see
 // docs/results/seed002.md) icp_p2l and gicp land at 2–50 mm / ≤ 0.35°, i.e. within ≈ 1.5σ, not

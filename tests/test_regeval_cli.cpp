@@ -520,7 +520,7 @@ TEST_F(RegevalCli, NothingToScoreExitsOneWithTheReason) {
   EXPECT_EQ(regeval("--help", work.path()).code, 0);
 }
 
-// Several results folders are scored as one, a column per dataset (seed 003's tables): the same
+// Several results folders are scored as one, a column per dataset (the Comparative Evaluation thesis's tables): the same
 // method on two datasets gives two cells; the same method on the same dataset in two folders, two
 // different datasets under one folder name, or several folders without -o are refused.
 TEST_F(RegevalCli, SeveralResultsFoldersGiveAColumnPerDataset) {

@@ -128,7 +128,7 @@ struct Evaluation {
 
 /// Several results folders scored as one: `evaluate` of each (options.results replaced), rows,
 /// issues and records concatenated in folder order, so the summary has a column per dataset
-/// (seed 003's tables, docs/evaluation.md "Several results folders"). Throws synthreg::Error,
+/// (the Comparative Evaluation thesis's tables, docs/evaluation.md "Several results folders"). Throws synthreg::Error,
 /// naming the folder, when one has nothing to score, when two folders hold the same method on
 /// the same dataset (shards: `regeval merge` first), or when two different datasets have the
 /// same folder name (the column label).

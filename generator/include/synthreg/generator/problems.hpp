@@ -14,7 +14,7 @@
 namespace synthreg {
 
 struct ProblemSpec {
-  /// thesis: seed 003 — translation U[-t_hi, t_hi] per axis, angle U[rot_lo, rot_hi] about a
+  /// thesis: the Comparative Evaluation thesis — translation U[-t_hi, t_hi] per axis, angle U[rot_lo, rot_hi] about a
   ///         uniformly random axis, rotation about the target camera's origin;
   /// fontana: |t| ~ U[t_lo, t_hi] and angle ~ U[rot_lo, rot_hi], directions and axes uniform
   ///         on the sphere, rotation about the source centroid (Fontana et al. 2021, without
