@@ -1,5 +1,6 @@
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <set>
 
 #include "synthreg/eval/report.hpp"
@@ -43,6 +44,24 @@ std::string table(const std::string& title, const std::vector<GroupSummary>& sum
   return out + "\n";
 }
 
+/// Where success (pose thresholds) and recall (RMSE threshold) disagree, per method and dataset:
+/// a pose a few degrees off can pass one and fail the other, and a reader should know how often.
+std::string disagreements(const Evaluation& ev) {
+  std::map<std::pair<std::string, std::string>, std::pair<std::size_t, std::size_t>> counts;  // (success only, recall only)
+  for (const ProblemRow& r : ev.rows) {
+    auto& [success_only, recall_only] = counts[{r.method, r.dataset}];
+    success_only += r.success && !r.recalled;
+    recall_only += r.recalled && !r.success;
+  }
+  std::string out;
+  for (const auto& [key, n] : counts)
+    if (n.first + n.second > 0)
+      out += "- " + cell_text(key.first) + " on " + cell_text(key.second) + ": " + std::to_string(n.first) +
+             " problems are successes but not recalled, " + std::to_string(n.second) +
+             " recalled but not successes (per_problem.csv's `success` and `recalled`)\n";
+  return out.empty() ? out : out + "\n";
+}
+
 }  // namespace
 
 std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummary>& summaries) {
@@ -75,6 +94,7 @@ std::string summary_markdown(const Evaluation& ev, const std::vector<GroupSummar
     out += "## Pairwise registration\n\n";
     out += table(success_title, summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.success_rate, "%.1f"); });
     out += table(recall_title, summaries, methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate, "%.1f"); });
+    out += disagreements(ev);
     if (ev.options.threedmatch_compat)
       out += table("Registration recall, 3DMatch .info approximation (%) (--3dmatch-compat; underestimates rotation errors, docs/evaluation.md)", summaries,
                    methods, datasets, [](const GroupSummary& g) { return fmt(100 * g.recall_rate_3dmatch, "%.1f"); });

@@ -222,10 +222,12 @@ TEST(Regrun, ResultsTravelWithTheDatasetAndPartialRunsAreScoredOverWhatRan) {
   ASSERT_EQ(r.code, 0) << r.out;
   const std::vector<test::CsvRow> rows = test::read_csv(dir / "rep" / "per_problem.csv");
   ASSERT_EQ(rows.size(), 4u);  // the run problems only, not the other total - 4
-  std::size_t successes = 0;
+  std::size_t successes = 0, success_only = 0, recall_only = 0;
   for (std::size_t k = 0; k < rows.size(); ++k) {
     EXPECT_EQ(rows[k].at("id"), std::to_string(k));
     successes += rows[k].at("success") == "1";
+    success_only += rows[k].at("success") == "1" && rows[k].at("recalled") == "0";
+    recall_only += rows[k].at("success") == "0" && rows[k].at("recalled") == "1";
   }
   bool found = false;
   for (const test::CsvRow& g : test::read_csv(dir / "rep" / "summary.csv"))
@@ -239,6 +241,10 @@ TEST(Regrun, ResultsTravelWithTheDatasetAndPartialRunsAreScoredOverWhatRan) {
   EXPECT_NE(summary.find("icp_p2l on moved: 4 of " + std::to_string(total) + " problems run"), std::string::npos) << summary;
   EXPECT_NE(summary.find("Success rate (%), rte < 0.6 m and rre < 10°"), std::string::npos) << summary;
   EXPECT_NE(summary.find("Registration recall (%), RMSE < 0.2 m"), std::string::npos) << summary;
+  // Rows where success and recall disagree are counted beside the tables (and only then).
+  const std::string disagree = "icp_p2l on moved: " + std::to_string(success_only) + " problems are successes but not recalled, " +
+                               std::to_string(recall_only) + " recalled but not successes";
+  EXPECT_EQ(summary.find(disagree) != std::string::npos, success_only + recall_only > 0) << summary;
 
   // regeval --problems narrows it further.
   r = run_command(regeval + " --problems 1,3 -q -o " + (dir / "rep13").string(), dir / "regeval.log");
