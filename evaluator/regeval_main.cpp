@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <iostream>
 
+#include "synthreg/cli_numbers.hpp"
 #include "synthreg/problem_selection.hpp"
 #include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
@@ -127,6 +128,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-report", no_report, "Do not write the report folder (stdout summary only)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
 
+  synthreg::decimal_numbers(app, synthreg::NumberKind::kUnsigned, {"--max-points", "--threads"});
+  synthreg::decimal_numbers(app, synthreg::NumberKind::kReal,
+                            {"--success-rte", "--success-rre", "--recall-rmse", "--ortho-tolerance", "--repair-limit", "--fscore-tau",
+                             "--recon-voxel", "--depth-min", "--depth-max", "--overlap-bin", "--rotation-bin"});
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

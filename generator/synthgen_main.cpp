@@ -8,6 +8,7 @@
 #include <iostream>
 #include <optional>
 
+#include "synthreg/cli_numbers.hpp"
 #include "synthreg/allocator.hpp"
 #include "synthreg/error.hpp"
 #include "synthreg/generator/generate.hpp"
@@ -16,6 +17,7 @@
 #include "synthreg/shard.hpp"
 
 namespace {
+
 
 // The recorded command line omits the output folder and the thread count: neither changes the
 // dataset's content, and leaving them in would make identical datasets differ by their manifest.
@@ -103,6 +105,8 @@ int merge_main(int argc, char** argv) {
                "Replace an existing output folder, atomically once the new one is complete: only an empty folder or a dataset or "
                "shard synthgen wrote, holding nothing but synthgen's files (docs/dataset_format.md)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
+  synthreg::decimal_numbers(app, synthreg::NumberKind::kUnsigned, {"--threads"});
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -125,6 +129,7 @@ int merge_main(int argc, char** argv) {
     return 1;
   }
 }
+
 
 }  // namespace
 
@@ -178,8 +183,8 @@ int main(int argc, char** argv) {
   app.add_option("--color-time-jitter", opt.timing.color_jitter_s,
                  "Per-view uniform jitter of the colour time in +-this many seconds (seeded)");
   app.add_option("--camera", camera, "Intrinsics preset (see --list-cameras)")->capture_default_str();
-  app.add_option("--width", width, "Image width in pixels (0 = preset); without --fx the focal length scales with it");
-  app.add_option("--height", height, "Image height in pixels (0 = preset); without --fy the focal length scales with it");
+  app.add_option("--width", width, "Image width in pixels (0 = preset); without --fx the focal length scales with it; alone, the height keeps the preset's aspect");
+  app.add_option("--height", height, "Image height in pixels (0 = preset); without --fy the focal length scales with it; alone, the width keeps the preset's aspect");
   app.add_option("--fx", fx, "Focal length x in pixels (0 = preset)");
   app.add_option("--fy", fy, "Focal length y in pixels (0 = preset)");
   app.add_option("--cx", cx, "Principal point x (default: preset, or (width-1)/2 if the size changed)");
@@ -254,6 +259,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::size_t{1}, synthreg::kMaxShardCount));
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors");
 
+  synthreg::decimal_numbers(app, synthreg::NumberKind::kUnsigned,
+                  {"--views", "--seed", "--threads", "--blur-samples", "--perturbations", "--shard-count", "--width", "--height"});
+  synthreg::decimal_numbers(app, synthreg::NumberKind::kReal,
+                  {"--rig-radius", "--rig-height", "--arc", "--fps", "--speed", "--line-delay", "--exposure-time", "--color-time-offset",
+                   "--color-time-jitter", "--fx", "--fy", "--cx", "--cy", "--platform-speed", "--min-overlap", "--max-overlap",
+                   "--rot-range", "--trans-range", "--grid-rot", "--grid-trans"});
+  app.get_option("--views")->check(CLI::Range(1, 100000));
+  for (const char* name : {"--fx", "--fy", "--cx", "--cy", "--rig-radius"})
+    app.get_option(name)->check(synthreg::at_least(0));
+  app.get_option("--arc")->check(synthreg::at_least(0, true));
+  for (const char* name : {"--min-overlap", "--max-overlap"}) app.get_option(name)->check(CLI::Range(0.0, 1.0));
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -291,6 +308,19 @@ int main(int argc, char** argv) {
 
   try {
     synthreg::PinholeIntrinsics k = synthreg::camera_preset(camera);
+    // One side alone keeps the preset's aspect: --width 320 on a 640x480 preset is 320x240, both
+    // focal lengths halved. A side the aspect does not give in whole pixels is refused.
+    if ((width > 0) != (height > 0)) {
+      const bool w = width > 0;
+      const long long given = w ? width : height, a = w ? k.height : k.width, b = w ? k.width : k.height;
+      if ((given * a) % b != 0) {
+        std::fprintf(stderr, "synthgen: %s %lld alone: the %s preset's %dx%d aspect gives no whole %s; give %s too\n",
+                     w ? "--width" : "--height", given, camera.c_str(), k.width, k.height, w ? "height" : "width",
+                     w ? "--height" : "--width");
+        return 2;
+      }
+      (w ? height : width) = static_cast<int>(given * a / b);
+    }
     const bool resized = (width > 0 && width != k.width) || (height > 0 && height != k.height);
     // A new size alone means the same camera at another resolution: focal lengths scale with it.
     if (width > 0) {

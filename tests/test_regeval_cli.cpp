@@ -510,6 +510,13 @@ TEST_F(RegevalCli, NothingToScoreExitsOneWithTheReason) {
   EXPECT_FALSE(fs::exists(results / "report"));
   EXPECT_EQ(regeval("", work.path()).code, 2);
   EXPECT_EQ(regeval(results.string() + " --success-rre -1", work.path()).code, 2);
+  // Numbers are decimal (no C prefixes, no wrapped negatives): a usage error naming the option.
+  for (const char* bad : {" --success-rte 0x1", " --threads -1", " --max-points 1e3", " --recall-rmse nan", " --problems 1-x"}) {
+    r = regeval(results.string() + bad, work.path());
+    EXPECT_EQ(r.code, 2) << bad << "\n" << r.out;
+    EXPECT_NE(r.out.find(std::string(bad).substr(1, std::string(bad).find(' ', 1) - 1)), std::string::npos) << bad << "\n" << r.out;
+  }
+  EXPECT_FALSE(fs::exists(results / "report"));
   // A dataset where results belong (its cloud/, depth/, gt/, rgb/ would pass for methods): bad usage.
   fs::create_directories(work / "ds" / "cloud");
   test::write_text(work / "ds" / "dataset.json", "{}");

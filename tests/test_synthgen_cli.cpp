@@ -136,6 +136,35 @@ TEST(Synthgen, BadUsageExitsTwoWithUsage) {
   EXPECT_NE(empty.out.find("lower --min-overlap"), std::string::npos) << empty.out;
 }
 
+// Numbers are decimal and in range (issue 25): each bad one is exit 2 naming the option and
+// what it needs, with nothing written; a leading zero is ten, not C's octal eight.
+TEST(Synthgen, EveryNumberIsDecimalAndInRange) {
+  test::TempDir dir("sg_numbers");
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"--seed -1", "--seed: '-1' is not a whole number >= 0"},   {"--seed 0x10", "--seed: '0x10' is not"},
+      {"--width -320", "--width: '-320' is not"},                   {"--fx -100", "--fx: must be >= 0"},
+      {"--fx nan", "--fx: 'nan' is not a decimal number"},         {"--cy -3", "--cy: must be >= 0"},
+      {"--views 0", "--views: Value 0 not in range 1 to 100000"},  {"--min-overlap 1.5", "--min-overlap"},
+      {"--rot-range 0,1e", "--rot-range: '1e' is not"},            {"--arc 0", "--arc: must be > 0"},
+      {"--threads -2", "--threads: '-2' is not"},                  {"--width 321", "--width 321 alone"},
+  };
+  for (const auto& [args, needle] : bad) {
+    const RunResult r = run(args + " --views 2 -q -o " + (dir / "out").string(), dir.path());
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.out;
+    EXPECT_NE(r.out.find(needle), std::string::npos) << args << "\n" << r.out;
+    EXPECT_FALSE(fs::exists(dir / "out")) << args;
+  }
+  // "010" is seed 10, and one side alone keeps the preset's aspect with both focal lengths scaled.
+  ASSERT_EQ(run("--seed 010 --width 320 --views 2 -q -o " + (dir / "a").string(), dir.path()).code, 0);
+  const auto manifest = nlohmann::json::parse(read_text(dir / "a" / "dataset.json"));
+  EXPECT_EQ(manifest["seed"].get<std::uint64_t>(), 10u);
+  const auto k = nlohmann::json::parse(read_text(dir / "a" / "camera_intrinsic.json"));
+  EXPECT_EQ(k["width"].get<int>(), 320);
+  EXPECT_EQ(k["height"].get<int>(), 240);
+  EXPECT_DOUBLE_EQ(k["intrinsic_matrix"][0].get<double>(), 262.5);
+  EXPECT_DOUBLE_EQ(k["intrinsic_matrix"][4].get<double>(), 262.5);
+}
+
 TEST(Synthgen, BadInputExitsOneWithAReasonAndLeavesNothing) {
   test::TempDir dir("sg_bad");
   std::ofstream(dir / "broken.gltf") << "{ this is not json";
