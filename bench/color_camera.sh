@@ -3,6 +3,7 @@
 # 640x480 with kinect_v1 depth, through the same camera matrix (the tum_fr1_rgb preset),
 #   ideal:     pinhole (--distortion none), ideal colour: today's kinect_v1
 #   realistic: the preset's Brown-Conrady lens, --color-camera cmos (noise, auto exposure, AWB, Bayer)
+#   realistic + pbr: the same with --shading pbr (the glTF BRDF, occlusion-ray shadows)
 # and, for the yardstick "one exact render", the ideal sensor on the pinhole. Prints synthgen's
 # render time (render + sensor model + colour camera) of each run. Usage: bench/color_camera.sh [build] [runs]
 set -euo pipefail
@@ -20,3 +21,4 @@ run() {  # label, synthgen arguments...
 run "exact render (ideal sensor, pinhole)  " --sensor ideal --distortion none
 run "kinect_v1, pinhole, ideal colour      " --sensor kinect_v1 --distortion none
 run "kinect_v1, lens, cmos colour camera   " --sensor kinect_v1 --color-camera cmos
+run "kinect_v1, lens, cmos, pbr shading    " --sensor kinect_v1 --color-camera cmos --shading pbr
