@@ -229,32 +229,21 @@ ViewPreprocess take_view_preprocess(const std::string& method, MethodParams& par
   if (pre.empty()) return p;
   const std::string owner = "method '" + method + "' preprocess";
   ParamReader reader(owner, pre);
-  double noise_filter = 0, relative = 1, remove_isolated = 1, k = p.noise.k, sor = 0;
   bool noise_key = false;
   for (const char* key : {"noise_radius", "noise_k", "noise_error", "noise_relative", "noise_remove_isolated"})
     noise_key = noise_key || pre.count(key) > 0;
   reader.read("max_range", p.max_range);
-  reader.read("noise_filter", noise_filter);
+  reader.read_bool("noise_filter", p.noise_filter);
   reader.read("noise_radius", p.noise.radius);
-  reader.read("noise_k", k);
+  reader.read_int("noise_k", p.noise.k, 1, 10000);
   reader.read("noise_error", p.noise.error);
-  reader.read("noise_relative", relative);
-  reader.read("noise_remove_isolated", remove_isolated);
-  reader.read("sor_neighbors", sor);
+  reader.read_bool("noise_relative", p.noise.relative);
+  reader.read_bool("noise_remove_isolated", p.noise.remove_isolated);
+  reader.read_int("sor_neighbors", p.sor_neighbors, 0, 10000);
   reader.read("sor_std_ratio", p.sor_std_ratio);
   reader.read("voxel_size", p.voxel_size);
   reader.finish();
-  auto flag = [&](const char* key, double v) {
-    if (v != 0.0 && v != 1.0) throw Error(owner + ": " + key + " must be 0 or 1");
-    return v == 1.0;
-  };
-  p.noise_filter = flag("noise_filter", noise_filter) || (noise_key && !pre.count("noise_filter"));
-  p.noise.relative = flag("noise_relative", relative);
-  p.noise.remove_isolated = flag("noise_remove_isolated", remove_isolated);
-  if (k != std::floor(k) || k < 1 || k > 10000) throw Error(owner + ": noise_k must be an integer in [1, 10000]");
-  if (sor != std::floor(sor) || sor < 0 || sor > 10000) throw Error(owner + ": sor_neighbors must be an integer in [0, 10000]");
-  p.noise.k = static_cast<int>(k);
-  p.sor_neighbors = static_cast<int>(sor);
+  p.noise_filter = p.noise_filter || (noise_key && !pre.count("noise_filter"));
   if (!(p.max_range >= 0.0) || !(p.noise.radius >= 0.0) || !(p.noise.error > 0.0) || !(p.voxel_size >= 0.0) ||
       !(p.sor_std_ratio > 0.0))
     throw Error(owner + ": max_range, noise_radius, voxel_size must be >= 0; noise_error, sor_std_ratio > 0");

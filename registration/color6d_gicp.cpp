@@ -41,7 +41,7 @@ class Color6dGicp final : public Registration {
  public:
   explicit Color6dGicp(const MethodParams& params) {
     std::vector<NumericParam> extra = schedule_params(schedule_);
-    extra.push_back({"color_weight", &color_weight_});
+    extra.push_back(real_param("color_weight", &color_weight_));
     settings_ = read_settings("color6d_gicp", params, {}, extra);
     check_schedule("color6d_gicp", schedule_);
     if (!(color_weight_ >= 0.0)) throw Error("method 'color6d_gicp': color_weight must not be negative");

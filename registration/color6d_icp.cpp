@@ -18,7 +18,7 @@ class Color6dIcp final : public Registration {
  public:
   explicit Color6dIcp(const MethodParams& params) {
     std::vector<NumericParam> extra = schedule_params(schedule_);
-    extra.push_back({"color_weight", &color_weight_});
+    extra.push_back(real_param("color_weight", &color_weight_));
     SolverSettings preset;
     preset.options.max_iterations = 100;  // point-to-point step, as icp_p2p
     settings_ = read_settings("color6d_icp", params, preset, extra);

@@ -110,24 +110,22 @@ class ColorIcp final : public Registration {
  public:
   explicit ColorIcp(const MethodParams& params) {
     std::vector<NumericParam> extra = schedule_params(schedule_);
-    extra.push_back({"lambda_geometric", &lambda_geometric_});
-    extra.push_back({"gradient_radius_factor", &gradient_radius_factor_});
-    extra.push_back({"gradient_max_nn", &gradient_max_nn_, true});
-    extra.push_back({"geometric_warmup", &geometric_warmup_, true});
+    extra.push_back(real_param("lambda_geometric", &lambda_geometric_));
+    extra.push_back(real_param("gradient_radius_factor", &gradient_radius_factor_));
+    extra.push_back(int_param("gradient_max_nn", &gradient_max_nn_, 4, 1'000'000'000));
+    extra.push_back(flag_param("geometric_warmup", &geometric_warmup_));
     settings_ = read_settings("color_icp", params, {}, extra);
     check_schedule("color_icp", schedule_);
-    if (geometric_warmup_ > 1) throw Error("method 'color_icp': geometric_warmup must be 0 or 1");
     if (!(lambda_geometric_ >= 0.0 && lambda_geometric_ <= 1.0))
       throw Error("method 'color_icp': lambda_geometric must be in [0, 1]");
-    if (gradient_max_nn_ < 4) throw Error("method 'color_icp': gradient_max_nn must be at least 4");
   }
   [[nodiscard]] std::string name() const override { return "color_icp"; }
   [[nodiscard]] nlohmann::json parameters() const override {
     nlohmann::json j = settings_json(settings_);
     j["lambda_geometric"] = lambda_geometric_;
     j["gradient_radius_factor"] = gradient_radius_factor_;
-    j["gradient_max_nn"] = static_cast<int>(gradient_max_nn_);
-    j["geometric_warmup"] = static_cast<int>(geometric_warmup_);
+    j["gradient_max_nn"] = gradient_max_nn_;
+    j["geometric_warmup"] = geometric_warmup_ ? 1 : 0;
     schedule_json(schedule_, j);
     return j;
   }
@@ -156,7 +154,7 @@ class ColorIcp final : public Registration {
         // point-to-plane). The intensity model C_q(u) = C(q) + d_qᵀ(u − q) is a first-order
         // expansion valid within a texture feature of q; far from convergence it pulls matches
         // toward texture edges that are the wrong ones (docs/registration.md).
-        const double sigma = (geometric_warmup_ > 0 && !last) ? 1.0 : lambda_geometric_;
+        const double sigma = (geometric_warmup_ && !last) ? 1.0 : lambda_geometric_;
         const double radius = gradient_radius_factor_ * o.max_correspondence_distance;
         if (sigma < 1.0 && radius != gradient_radius) {
           gradients = color_gradients(target, tree, radius, static_cast<std::size_t>(gradient_max_nn_));
@@ -182,10 +180,10 @@ class ColorIcp final : public Registration {
  private:
   SolverSettings settings_;
   DistanceSchedule schedule_;
-  double geometric_warmup_ = 1;           ///< 1: stages before the last are point-to-plane
+  bool geometric_warmup_ = true;           ///< 1: stages before the last are point-to-plane
   double lambda_geometric_ = 0.968;       ///< σ, Open3D's default
   double gradient_radius_factor_ = 2.0;   ///< gradient neighbourhood radius / max distance (Open3D: 2)
-  double gradient_max_nn_ = 30;           ///< Open3D: 30
+  int gradient_max_nn_ = 30;              ///< Open3D: 30
 };
 
 }  // namespace

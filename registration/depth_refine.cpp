@@ -67,20 +67,14 @@ DepthRefineOptions depth_refine_options(const std::string& method, const MethodP
     }
   o.ikcp = ikcp_options(method, ikcp_params);
   ParamReader reader("method '" + method + "' (depth refinement)", own);
-  double iters = o.iterations, sweeps = o.sweeps, nn = o.normal_neighbours;
   reader.read("kappa", o.kappa);
   reader.read("min_curvature_ratio", o.min_curvature_ratio);
-  reader.read("depth_iterations", iters);
-  reader.read("depth_sweeps", sweeps);
-  reader.read("normal_neighbours", nn);
+  reader.read_int("depth_iterations", o.iterations, 1, 1'000'000'000);
+  reader.read_int("depth_sweeps", o.sweeps, 1, 1'000'000'000);
+  reader.read_int("normal_neighbours", o.normal_neighbours, 3, 1'000'000'000);
   reader.read("depth_gate", o.gate);
   reader.finish();
   if (!(o.kappa >= 0) || o.min_curvature_ratio < 0 || !(o.gate > 0)) throw Error("method '" + method + "': bad depth refinement parameter");
-  if (iters < 1 || sweeps < 1 || nn < 3 || iters != std::floor(iters) || sweeps != std::floor(sweeps) || nn != std::floor(nn))
-    throw Error("method '" + method + "': depth_iterations, depth_sweeps >= 1 and normal_neighbours >= 3 must be integers");
-  o.iterations = static_cast<int>(iters);
-  o.sweeps = static_cast<int>(sweeps);
-  o.normal_neighbours = static_cast<int>(nn);
   return o;
 }
 

@@ -98,35 +98,23 @@ class Fgr final : public Registration {
  public:
   explicit Fgr(const MethodParams& params) {
     ParamReader reader("method 'fgr'", params);
-    double normal_max_nn = cloud_.normal_max_nn, feature_max_nn = features_.max_nn, mutual = 1, tuple = 1,
-           iterations = o_.iterations, max_tuples = o_.max_tuples, seed = static_cast<double>(o_.seed), threads = 0;
     reader.read("voxel_size", cloud_.voxel_size);
     reader.read("normal_radius", cloud_.normal_radius);
-    reader.read("normal_max_nn", normal_max_nn);
+    reader.read_int("normal_max_nn", cloud_.normal_max_nn, 3, 1'000'000);
     reader.read("feature_radius", features_.radius);
-    reader.read("feature_max_nn", feature_max_nn);
+    reader.read_int("feature_max_nn", features_.max_nn, 2, 1'000'000);
     reader.read("max_correspondence_distance", o_.max_correspondence_distance);
     reader.read("fitness_distance", o_.fitness_distance);
     reader.read("division_factor", o_.division_factor);
-    reader.read("iterations", iterations);
-    reader.read("mutual_filter", mutual);
-    reader.read("tuple_test", tuple);
+    reader.read_int("iterations", o_.iterations, 1, 1'000'000);
+    reader.read_bool("mutual_filter", o_.mutual_filter);
+    reader.read_bool("tuple_test", o_.tuple_test);
     reader.read("tuple_scale", o_.tuple_scale);
-    reader.read("max_tuples", max_tuples);
-    reader.read("seed", seed);
-    reader.read("threads", threads);
+    reader.read_int("max_tuples", o_.max_tuples, 1, 1'000'000'000);
+    reader.read_uint64("seed", o_.seed, 0, std::uint64_t{1} << 53);
+    reader.read_int("threads", o_.threads, 0, 4096);
     reader.finish();
-    const auto integer = [](const char* key, double v, double lo, double hi) { return integer_param("fgr", key, v, lo, hi); };
-    const auto flag = [](const char* key, double v) { return flag_param("fgr", key, v); };
-    cloud_.normal_max_nn = static_cast<int>(integer("normal_max_nn", normal_max_nn, 3, 1e6));
-    features_.max_nn = static_cast<int>(integer("feature_max_nn", feature_max_nn, 2, 1e6));
-    o_.iterations = static_cast<int>(integer("iterations", iterations, 1, 1e6));
-    o_.max_tuples = static_cast<int>(integer("max_tuples", max_tuples, 1, 1e9));
-    o_.seed = static_cast<std::uint64_t>(integer("seed", seed, 0, 9007199254740992.0));
-    o_.threads = static_cast<int>(integer("threads", threads, 0, 4096));
     features_.threads = o_.threads;
-    o_.mutual_filter = flag("mutual_filter", mutual);
-    o_.tuple_test = flag("tuple_test", tuple);
     if (!(cloud_.voxel_size >= 0.0)) throw Error("method 'fgr': voxel_size must be >= 0");
     if (!(cloud_.normal_radius > 0.0) || !(features_.radius > 0.0))
       throw Error("method 'fgr': normal_radius and feature_radius must be > 0");

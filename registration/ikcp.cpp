@@ -307,37 +307,29 @@ IkcpOptions ikcp_options(const std::string& name, const MethodParams& params) {
   for (const char* key : {"kappa", "min_curvature_ratio", "depth_iterations", "depth_sweeps", "normal_neighbours", "depth_gate"})
     pose_params.erase(key);
   ParamReader reader("method '" + name + "'", pose_params);
-  double k = o.k, anneal = o.anneal ? 1.0 : 0.0, iters = o.max_iterations, threads = o.threads;
-  reader.read("k", k);
+  reader.read_int("k", o.k, 1, 1000);
   reader.read("sigma_c", o.sigma_c);
   reader.read("outlier_mahalanobis", o.outlier_mahalanobis);
   reader.read("surface_sigma", o.surface_sigma);
-  reader.read("anneal", anneal);
+  reader.read_bool("anneal", o.anneal);
   reader.read("anneal_rate", o.anneal_rate);
   reader.read("max_gate", o.max_gate);
   reader.read("max_correspondence_distance", o.max_correspondence_distance);
   reader.read("overrelax_max", o.overrelax_max);
-  reader.read("max_iterations", iters);
+  reader.read_int("max_iterations", o.max_iterations, 1, 1'000'000);
   reader.read("translation_tolerance", o.translation_tolerance);
   reader.read("rotation_tolerance", o.rotation_tolerance);
   reader.read("voxel_size", o.voxel_size);
-  reader.read("threads", threads);
+  reader.read_int("threads", o.threads, 0, 1'000'000'000);
   reader.finish();
   const std::string where = "method '" + name + "': ";
-  if (k < 1 || k > 1000 || k != std::floor(k)) throw Error(where + "k must be an integer in [1, 1000]");
-  if (anneal != 0.0 && anneal != 1.0) throw Error(where + "anneal must be 0 or 1");
+  if (o.k < 1 || o.k > 1000) throw Error(where + "k must be an integer in [1, 1000]");  // ikcp_k<K> names it too
   if (!(o.anneal_rate >= 0.0 && o.anneal_rate < 1.0)) throw Error(where + "anneal_rate must be in [0, 1)");
   if (!(o.max_gate > 0.0)) throw Error(where + "max_gate must be > 0");
   if (!(o.overrelax_max >= 0.0 && o.overrelax_max <= 1000.0)) throw Error(where + "overrelax_max must be in [0, 1000]");
-  if (iters < 1 || iters != std::floor(iters) || iters > 1e6) throw Error(where + "max_iterations must be a positive integer");
-  if (threads < 0 || threads != std::floor(threads)) throw Error(where + "threads must be a non-negative integer");
   if (!(o.max_correspondence_distance > 0)) throw Error(where + "max_correspondence_distance must be > 0");
   if (o.surface_sigma < 0 || o.voxel_size < 0) throw Error(where + "surface_sigma and voxel_size must be >= 0");
   if (o.translation_tolerance < 0 || o.rotation_tolerance < 0) throw Error(where + "tolerances must be >= 0");
-  o.k = static_cast<int>(k);
-  o.anneal = anneal != 0.0;
-  o.max_iterations = static_cast<int>(iters);
-  o.threads = static_cast<int>(threads);
   return o;
 }
 

@@ -9,68 +9,28 @@
 
 namespace synthreg::reg {
 
-namespace {
-
-void check_integer(const std::string& method, const std::string& key, double value, double min) {
-  if (value != std::floor(value) || value < min || value > 1e9)
-    throw Error("method '" + method + "': parameter " + key + " must be an integer >= " +
-                std::to_string(static_cast<long long>(min)));
-}
-
-}  // namespace
-
-double integer_param(const std::string& method, const std::string& key, double value, double lo, double hi) {
-  if (!(value >= lo && value <= hi) || value != std::floor(value))
-    throw Error("method '" + method + "': " + key + " must be an integer in [" + exact_number(lo) + ", " +
-                exact_number(hi) + "], got " + exact_number(value));
-  return value;
-}
-
-bool flag_param(const std::string& method, const std::string& key, double value) {
-  if (value != 0.0 && value != 1.0)
-    throw Error("method '" + method + "': " + key + " must be 0 or 1, got " + exact_number(value));
-  return value == 1.0;
-}
-
 SolverSettings read_settings(const std::string& method, const MethodParams& params, SolverSettings preset,
                              const std::vector<NumericParam>& extra) {
-  MethodParams numeric = params;
-  if (const auto it = numeric.find("kernel"); it != numeric.end()) {
-    try {
-      preset.options.kernel = parse_kernel(it->second);
-    } catch (const Error& e) {
-      throw Error("method '" + method + "': " + e.what());
-    }
-    numeric.erase(it);
-  }
-  if (const auto it = numeric.find("optimizer"); it != numeric.end()) {
-    if (it->second == "gn")
-      preset.levenberg_marquardt = false;
-    else if (it->second == "lm")
-      preset.levenberg_marquardt = true;
-    else
-      throw Error("method '" + method + "': optimizer '" + it->second + "' is not gn or lm");
-    numeric.erase(it);
-  }
-  ParamReader reader("method '" + method + "'", numeric);
+  ParamReader reader("method '" + method + "'", params);
+  std::string kernel = kernel_name(preset.options.kernel), optimizer = preset.levenberg_marquardt ? "lm" : "gn";
+  reader.read_choice("kernel", kernel, {"none", "huber", "tukey"});
+  reader.read_choice("optimizer", optimizer, {"gn", "lm"});
+  preset.options.kernel = parse_kernel(kernel);
+  preset.levenberg_marquardt = optimizer == "lm";
   RegistrationOptions& o = preset.options;
-  double iterations = o.max_iterations, threads = o.threads;
   reader.read("max_correspondence_distance", o.max_correspondence_distance);
-  reader.read("max_iterations", iterations);
+  reader.read_int("max_iterations", o.max_iterations, 0, 1'000'000'000);
   reader.read("translation_tolerance", o.translation_tolerance);
   reader.read("rotation_tolerance", o.rotation_tolerance);
   reader.read("kernel_scale", o.kernel_scale);
-  reader.read("threads", threads);
+  reader.read_int("threads", o.threads, 0, 1'000'000'000);
   reader.read("lm_initial_lambda", preset.lm_initial_lambda);
   for (const NumericParam& p : extra) {
-    reader.read(p.key, *p.value);
-    if (p.integer) check_integer(method, p.key, *p.value, 0);
+    if (p.real) reader.read(p.key, *p.real);
+    if (p.integer) reader.read_int(p.key, *p.integer, p.lo, p.hi);
+    if (p.flag) reader.read_bool(p.key, *p.flag);
   }
   reader.finish();
-  check_integer(method, "max_iterations", iterations, 0);
-  check_integer(method, "threads", threads, 0);
-  o.max_iterations = static_cast<int>(iterations);
-  o.threads = static_cast<int>(threads);
   if (!(o.max_correspondence_distance > 0.0))
     throw Error("method '" + method + "': max_correspondence_distance must be positive");
   if (!(o.kernel_scale > 0.0)) throw Error("method '" + method + "': kernel_scale must be positive");
@@ -93,7 +53,8 @@ nlohmann::json settings_json(const SolverSettings& s) {
 }
 
 std::vector<NumericParam> schedule_params(DistanceSchedule& schedule) {
-  return {{"coarse_correspondence_distance", &schedule.coarse}, {"distance_factor_per_stage", &schedule.factor}};
+  return {real_param("coarse_correspondence_distance", &schedule.coarse),
+          real_param("distance_factor_per_stage", &schedule.factor)};
 }
 
 void check_schedule(const std::string& method, const DistanceSchedule& schedule) {

@@ -15,22 +15,24 @@
 
 namespace synthreg::reg {
 
-/// `value` of integer parameter `key` of `method`, checked to be an integer in [lo, hi]; throws
-/// synthreg::Error naming both otherwise.
-[[nodiscard]] double integer_param(const std::string& method, const std::string& key, double value, double lo, double hi);
-/// A 0/1 parameter as a bool; throws synthreg::Error naming it otherwise.
-[[nodiscard]] bool flag_param(const std::string& method, const std::string& key, double value);
-
-/// A method-specific numeric parameter: its key, where it lives, and whether it must be an integer.
+/// A method-specific parameter for read_settings: its key, its type (a finite number, an integer
+/// in [lo, hi], a 0/1 flag) and where it lives.
 struct NumericParam {
   std::string key;
-  double* value;
-  bool integer = false;
+  double* real = nullptr;
+  int* integer = nullptr;
+  bool* flag = nullptr;
+  int lo = 0, hi = 0;
 };
+[[nodiscard]] inline NumericParam real_param(std::string key, double* value) { return {std::move(key), value, nullptr, nullptr}; }
+[[nodiscard]] inline NumericParam int_param(std::string key, int* value, int lo, int hi) {
+  return {std::move(key), nullptr, value, nullptr, lo, hi};
+}
+[[nodiscard]] inline NumericParam flag_param(std::string key, bool* value) { return {std::move(key), nullptr, nullptr, value}; }
 
 /// Applies `params` over `preset`: the common options (max_correspondence_distance,
 /// max_iterations, translation_tolerance, rotation_tolerance, kernel=none|huber|tukey,
-/// kernel_scale, threads, optimizer=gn|lm) and the method's own numeric `extra` keys.
+/// kernel_scale, threads, optimizer=gn|lm) and the method's own typed `extra` keys.
 /// Throws synthreg::Error naming `method` for an unknown key or a bad value.
 SolverSettings read_settings(const std::string& method, const MethodParams& params, SolverSettings preset,
                              const std::vector<NumericParam>& extra = {});

@@ -22,11 +22,11 @@ constexpr int kLevels = 3;
 class MultiscaleIcp final : public Registration {
  public:
   explicit MultiscaleIcp(const MethodParams& params) {
-    std::vector<NumericParam> extra{{"distance_factor", &distance_factor_}};
+    std::vector<NumericParam> extra{real_param("distance_factor", &distance_factor_)};
     for (int l = 0; l < kLevels; ++l) {
       const auto k = static_cast<std::size_t>(l);
-      extra.push_back({"voxel_" + std::to_string(l), &voxel_[k]});
-      extra.push_back({"iterations_" + std::to_string(l), &iterations_[k], true});
+      extra.push_back(real_param("voxel_" + std::to_string(l), &voxel_[k]));
+      extra.push_back(int_param("iterations_" + std::to_string(l), &iterations_[k], 0, 1'000'000'000));
     }
     SolverSettings preset;
     settings_ = read_settings("multiscale_icp", params, preset, extra);
@@ -43,7 +43,7 @@ class MultiscaleIcp final : public Registration {
     for (int l = 0; l < kLevels; ++l) {
       const auto k = static_cast<std::size_t>(l);
       j["voxel_" + std::to_string(l)] = voxel_[k];
-      j["iterations_" + std::to_string(l)] = static_cast<int>(iterations_[k]);
+      j["iterations_" + std::to_string(l)] = iterations_[k];
     }
     return j;
   }
@@ -114,7 +114,7 @@ class MultiscaleIcp final : public Registration {
  private:
   SolverSettings settings_;
   std::array<double, kLevels> voxel_{0.1, 0.05, 0.01};
-  std::array<double, kLevels> iterations_{50, 30, 14};
+  std::array<int, kLevels> iterations_{50, 30, 14};
   double distance_factor_ = 1.5;
 };
 

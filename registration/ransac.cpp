@@ -221,34 +221,22 @@ class Ransac final : public Registration {
  public:
   explicit Ransac(const MethodParams& params) {
     ParamReader reader("method 'ransac'", params);
-    double normal_max_nn = cloud_.normal_max_nn, feature_max_nn = features_.max_nn, mutual = options_.mutual_filter ? 1 : 0,
-           distance_check = options_.distance_check ? 1 : 0, max_iterations = options_.max_iterations,
-           seed = static_cast<double>(options_.seed), threads = options_.threads;
     reader.read("voxel_size", cloud_.voxel_size);
     reader.read("normal_radius", cloud_.normal_radius);
-    reader.read("normal_max_nn", normal_max_nn);
+    reader.read_int("normal_max_nn", cloud_.normal_max_nn, 3, 1'000'000);
     reader.read("feature_radius", features_.radius);
-    reader.read("feature_max_nn", feature_max_nn);
+    reader.read_int("feature_max_nn", features_.max_nn, 2, 1'000'000);
     reader.read("max_correspondence_distance", options_.max_correspondence_distance);
-    reader.read("mutual_filter", mutual);
+    reader.read_bool("mutual_filter", options_.mutual_filter);
     reader.read("edge_length", options_.edge_length);
-    reader.read("distance_check", distance_check);
+    reader.read_bool("distance_check", options_.distance_check);
     reader.read("normal_angle_deg", options_.normal_angle_deg);
-    reader.read("max_iterations", max_iterations);
+    reader.read_int("max_iterations", options_.max_iterations, 1, 1'000'000'000);
     reader.read("confidence", options_.confidence);
-    reader.read("seed", seed);
-    reader.read("threads", threads);
+    reader.read_uint64("seed", options_.seed, 0, std::uint64_t{1} << 53);
+    reader.read_int("threads", options_.threads, 0, 4096);
     reader.finish();
-    const auto integer = [](const char* key, double v, double lo, double hi) { return integer_param("ransac", key, v, lo, hi); };
-    const auto flag = [](const char* key, double v) { return flag_param("ransac", key, v); };
-    cloud_.normal_max_nn = static_cast<int>(integer("normal_max_nn", normal_max_nn, 3, 1e6));
-    features_.max_nn = static_cast<int>(integer("feature_max_nn", feature_max_nn, 2, 1e6));
-    options_.max_iterations = static_cast<int>(integer("max_iterations", max_iterations, 1, 1e9));
-    options_.seed = static_cast<std::uint64_t>(integer("seed", seed, 0, 9007199254740992.0));
-    options_.threads = static_cast<int>(integer("threads", threads, 0, 4096));
     features_.threads = options_.threads;
-    options_.mutual_filter = flag("mutual_filter", mutual);
-    options_.distance_check = flag("distance_check", distance_check);
     if (!(cloud_.voxel_size >= 0.0)) throw Error("method 'ransac': voxel_size must be >= 0");
     if (!(cloud_.normal_radius > 0.0)) throw Error("method 'ransac': normal_radius must be > 0");
     if (!(features_.radius > 0.0)) throw Error("method 'ransac': feature_radius must be > 0");

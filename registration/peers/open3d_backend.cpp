@@ -137,10 +137,6 @@ std::shared_ptr<o3r::RobustKernel> open3d_kernel(RobustKernel kernel, double sca
   return std::make_shared<o3r::L2Loss>();
 }
 
-int threads_param(const std::string& method, double threads) {
-  return static_cast<int>(integer_param(method, "threads", threads, 1, 4096));
-}
-
 // ---- local methods ----------------------------------------------------------------------------
 
 enum class Local { p2p, p2l, gicp, color };
@@ -150,32 +146,24 @@ class Open3dLocal final : public Registration {
   Open3dLocal(std::string name, Local kind, const MethodParams& params) : name_(std::move(name)), kind_(kind) {
     // Open3D's defaults, which are ours too: GICP epsilon 1e-3, colored ICP lambda_geometric 0.968.
     extra_ = kind_ == Local::gicp ? 1e-3 : kind_ == Local::color ? 0.968 : 0.0;
-    MethodParams numeric = params;
-    if (const auto it = numeric.find("kernel"); it != numeric.end()) {
-      try {
-        kernel_ = parse_kernel(it->second);
-      } catch (const Error& e) {
-        throw Error("method '" + name_ + "': " + e.what());
-      }
-      numeric.erase(it);
-    }
+    ParamReader reader("method '" + name_ + "'", params);
+    std::string kernel = kernel_name(kernel_);
+    reader.read_choice("kernel", kernel, {"none", "huber", "tukey"});
+    kernel_ = parse_kernel(kernel);
     if (kind_ == Local::p2p && kernel_ != RobustKernel::none)
       throw Error("method '" + name_ + "': Open3D's point-to-point estimation takes no robust kernel");
-    double iterations = kind_ == Local::p2p ? 100 : 50, threads = 1;
-    ParamReader reader("method '" + name_ + "'", numeric);
+    max_iterations_ = kind_ == Local::p2p ? 100 : 50;
     reader.read("max_correspondence_distance", max_distance_);
-    reader.read("max_iterations", iterations);
+    reader.read_int("max_iterations", max_iterations_, 1, 1'000'000);
     reader.read("relative_fitness", relative_fitness_);
     reader.read("relative_rmse", relative_rmse_);
     reader.read("kernel_scale", kernel_scale_);
     reader.read("coarse_correspondence_distance", schedule_.coarse);
     reader.read("distance_factor_per_stage", schedule_.factor);
-    reader.read("threads", threads);
+    reader.read_int("threads", threads_, 1, 4096);
     if (kind_ == Local::gicp) reader.read("epsilon", extra_);
     if (kind_ == Local::color) reader.read("lambda_geometric", extra_);
     reader.finish();
-    max_iterations_ = static_cast<int>(integer_param(name_, "max_iterations", iterations, 1, 1e6));
-    threads_ = threads_param(name_, threads);
     check_schedule(name_, schedule_);
     if (!(max_distance_ > 0.0)) throw Error("method '" + name_ + "': max_correspondence_distance must be > 0");
     if (!(relative_fitness_ >= 0.0) || !(relative_rmse_ >= 0.0))
@@ -283,43 +271,32 @@ class Open3dGlobal final : public Registration {
  public:
   Open3dGlobal(std::string name, Global kind, const MethodParams& params) : name_(std::move(name)), kind_(kind) {
     ParamReader reader("method '" + name_ + "'", params);
-    double normal_max_nn = cloud_.normal_max_nn, feature_max_nn = feature_max_nn_, mutual = 1, seed = 1, threads = 1;
-    double iterations = kind_ == Global::ransac ? 100000 : 64, distance_check = 1, tuple = 1, max_tuples = 1000;
+    iterations_ = kind_ == Global::ransac ? 100000 : 64;
     max_distance_ = kind_ == Global::ransac ? 0.15 : 0.025;
     reader.read("voxel_size", cloud_.voxel_size);
     reader.read("normal_radius", cloud_.normal_radius);
-    reader.read("normal_max_nn", normal_max_nn);
+    reader.read_int("normal_max_nn", cloud_.normal_max_nn, 3, 1'000'000);
     reader.read("feature_radius", feature_radius_);
-    reader.read("feature_max_nn", feature_max_nn);
+    reader.read_int("feature_max_nn", feature_max_nn_, 2, 1'000'000);
     reader.read("max_correspondence_distance", max_distance_);
-    reader.read("seed", seed);
-    reader.read("threads", threads);
+    reader.read_int("seed", seed_, 0, 2147483647);
+    reader.read_int("threads", threads_, 1, 4096);
     if (kind_ == Global::ransac) {
-      reader.read("mutual_filter", mutual);
+      reader.read_bool("mutual_filter", mutual_);
       reader.read("edge_length", edge_length_);
-      reader.read("distance_check", distance_check);
+      reader.read_bool("distance_check", distance_check_);
       reader.read("normal_angle_deg", normal_angle_deg_);
-      reader.read("max_iterations", iterations);
+      reader.read_int("max_iterations", iterations_, 1, 1'000'000'000);
       reader.read("confidence", confidence_);
     } else {
       reader.read("fitness_distance", fitness_distance_);
       reader.read("division_factor", division_factor_);
-      reader.read("iterations", iterations);
-      reader.read("tuple_test", tuple);
+      reader.read_int("iterations", iterations_, 1, 1'000'000'000);
+      reader.read_bool("tuple_test", tuple_test_);
       reader.read("tuple_scale", tuple_scale_);
-      reader.read("max_tuples", max_tuples);
+      reader.read_int("max_tuples", max_tuples_, 1, 1'000'000'000);
     }
     reader.finish();
-    cloud_.normal_max_nn = static_cast<int>(integer_param(name_, "normal_max_nn", normal_max_nn, 3, 1e6));
-    feature_max_nn_ = static_cast<int>(integer_param(name_, "feature_max_nn", feature_max_nn, 2, 1e6));
-    iterations_ = static_cast<int>(integer_param(name_, kind_ == Global::ransac ? "max_iterations" : "iterations",
-                                                 iterations, 1, 1e9));
-    max_tuples_ = static_cast<int>(integer_param(name_, "max_tuples", max_tuples, 1, 1e9));
-    seed_ = static_cast<int>(integer_param(name_, "seed", seed, 0, 2147483647));
-    threads_ = threads_param(name_, threads);
-    mutual_ = flag_param(name_, "mutual_filter", mutual);
-    distance_check_ = flag_param(name_, "distance_check", distance_check);
-    tuple_test_ = flag_param(name_, "tuple_test", tuple);
     if (!(cloud_.voxel_size >= 0.0)) throw Error("method '" + name_ + "': voxel_size must be >= 0");
     if (!(cloud_.normal_radius > 0.0) || !(feature_radius_ > 0.0))
       throw Error("method '" + name_ + "': normal_radius and feature_radius must be > 0");

@@ -150,10 +150,9 @@ enum class Kind { gicp, gicp6d, ndt };
 class PclMethod final : public Registration {
  public:
   PclMethod(std::string name, Kind kind, const MethodParams& params) : name_(std::move(name)), kind_(kind) {
-    double iterations = 50, optimizer_iterations = 20;
     ParamReader reader("method '" + name_ + "'", params);
     reader.read("max_correspondence_distance", max_distance_);
-    reader.read("max_iterations", iterations);
+    reader.read_int("max_iterations", max_iterations_, 1, 1'000'000);
     reader.read("translation_tolerance", translation_tolerance_);
     reader.read("rotation_tolerance", rotation_tolerance_);
     if (kind_ == Kind::ndt) {
@@ -163,16 +162,11 @@ class PclMethod final : public Registration {
     } else {
       reader.read("coarse_correspondence_distance", schedule_.coarse);
       reader.read("distance_factor_per_stage", schedule_.factor);
-      reader.read("max_optimizer_iterations", optimizer_iterations);
+      reader.read_int("max_optimizer_iterations", max_optimizer_iterations_, 1, 1'000'000);
     }
     if (kind_ == Kind::gicp6d) reader.read("lab_weight", lab_weight_);
     reader.finish();
-    max_iterations_ = static_cast<int>(integer_param(name_, "max_iterations", iterations, 1, 1e6));
-    if (kind_ != Kind::ndt) {
-      max_optimizer_iterations_ =
-          static_cast<int>(integer_param(name_, "max_optimizer_iterations", optimizer_iterations, 1, 1e6));
-      check_schedule(name_, schedule_);
-    }
+    if (kind_ != Kind::ndt) check_schedule(name_, schedule_);
     if (!(max_distance_ > 0.0)) throw Error("method '" + name_ + "': max_correspondence_distance must be > 0");
     if (!(translation_tolerance_ > 0.0) || !(rotation_tolerance_ > 0.0))
       throw Error("method '" + name_ + "': translation_tolerance and rotation_tolerance must be > 0");
