@@ -56,14 +56,12 @@ class Composite final : public Registration {
 
 }  // namespace
 
-std::unique_ptr<Registration> make_composite(const std::string& name, const MethodParams& params) {
-  const std::size_t plus = name.find('+');
-  if (plus == std::string::npos) throw Error("'" + name + "' is not a composite GLOBAL+LOCAL method name");
-  const std::string global = name.substr(0, plus), local = name.substr(plus + 1);
-  if (!is_global_method(global))
-    throw Error("composite '" + name + "': the first stage '" + global + "' is not a global method (ransac, fgr)");
-  if (local.find('+') != std::string::npos || is_global_method(local))
-    throw Error("composite '" + name + "': the second stage '" + local + "' must be a local method");
+std::unique_ptr<Registration> make_composite(const std::string& name, const MethodInfo& global, const MethodInfo& local,
+                                             const MethodParams& params) {
+  if (global.kind != MethodKind::global)
+    throw Error("composite '" + name + "': the first stage '" + global.name + "' is not a global method (ransac, fgr)");
+  if (local.kind != MethodKind::local)
+    throw Error("composite '" + name + "': the second stage '" + local.name + "' must be a local method");
   MethodParams global_params, local_params;
   for (const auto& [key, value] : params) {
     if (key.rfind("global.", 0) == 0)
@@ -73,25 +71,17 @@ std::unique_ptr<Registration> make_composite(const std::string& name, const Meth
     else
       throw Error("method '" + name + "': parameter '" + key + "' needs a 'global.' or 'local.' prefix (e.g. local.max_iterations)");
   }
-  std::unique_ptr<Registration> global_method = make_registration(global, global_params);
+  std::unique_ptr<Registration> global_method = global.factory(global.name, global_params);
   // The local stage starts within the global stage's inlier distance of the answer: its
   // coarse-to-fine schedule (docs/registration.md) starts there too, unless set: a coarser start
   // (0.5 m, the default once) let a partially overlapping pair slide away from a good global pose.
-  std::unique_ptr<Registration> local_method;
   const nlohmann::json gp = global_method->parameters();
   // The global method's inlier bound: fgr's fitness_distance (its max_correspondence_distance is
   // the robust kernel's floor), ransac's max_correspondence_distance.
   const char* bound = gp.contains("fitness_distance") ? "fitness_distance" : "max_correspondence_distance";
-  if (!local_params.count("coarse_correspondence_distance") && gp.contains(bound)) {
-    MethodParams with_start = local_params;
-    with_start["coarse_correspondence_distance"] = exact_number(gp[bound].get<double>());
-    try {
-      local_method = make_registration(local, with_start);
-    } catch (const Error&) {
-      local_method.reset();  // the local method has no schedule: use its own settings
-    }
-  }
-  if (!local_method) local_method = make_registration(local, local_params);
+  if (local.schedule && !local_params.count("coarse_correspondence_distance") && gp.contains(bound))
+    local_params["coarse_correspondence_distance"] = exact_number(gp[bound].get<double>());
+  std::unique_ptr<Registration> local_method = local.factory(local.name, local_params);
   return std::make_unique<Composite>(name, std::move(global_method), std::move(local_method));
 }
 

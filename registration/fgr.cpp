@@ -19,7 +19,7 @@
 #include "synthreg/error.hpp"
 #include "synthreg/params.hpp"
 #include "synthreg/pose_io.hpp"
-#include "synthreg/registration/composite.hpp"
+#include "synthreg/registration/method_table.hpp"
 #include "synthreg/registration/fgr.hpp"
 #include "synthreg/registration/fpfh.hpp"
 #include "synthreg/registration/kdtree.hpp"

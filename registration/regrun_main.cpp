@@ -35,6 +35,7 @@
 #include "synthreg/registration/cloud_from_view.hpp"
 #include "synthreg/registration/depth_refine.hpp"
 #include "synthreg/registration/ikcp.hpp"
+#include "synthreg/registration/method_table.hpp"
 #include "synthreg/registration/multiview.hpp"
 #include "synthreg/registration/registration.hpp"
 #include "synthreg/results_io.hpp"
@@ -399,7 +400,8 @@ int main(int argc, char** argv) {
     if (opt.methods.empty()) throw Error("--methods is empty");
     if (opt.refine_depth)
       for (const std::string& m : opt.methods)
-        if (m.rfind("ikcp", 0) != 0) throw Error("--refine-depth: method '" + m + "' does not refine depth (only ikcp*)");
+        if (const std::optional<MethodInfo> info = find_method(m); !info || !info->refines_depth)
+          throw Error("--refine-depth: method '" + m + "' does not refine depth (only ikcp*)");
     for (const std::string& p : opt.params) {
       const std::size_t dot = p.find('.'), eq = p.find('=');
       if (dot == std::string::npos || eq == std::string::npos || dot == 0 || eq < dot + 2)
@@ -615,6 +617,7 @@ int main(int argc, char** argv) {
       }
 
       const CloudNeeds needs = method->needs();
+      const bool sensor_samples = method_info(name).sensor_samples;  // a composite: its local stage's
       // This method's clouds: prepared once per view, shared by every problem.
       std::vector<ViewCloud> prepared(ds.views.size());
       const bool need_clouds = resumed < problems.size() || opt.multiview;
@@ -628,9 +631,7 @@ int main(int argc, char** argv) {
             return;
           }
           try {
-            // A GLOBAL+LOCAL composite prepares the clouds its local stage wants (the global stage downsamples its own copy).
-            const std::string stage = name.substr(name.find('+') == std::string::npos ? 0 : name.find('+') + 1);
-            out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, stage.rfind("ikcp", 0) == 0, preprocess[mi]));
+            out.cloud = std::make_shared<Cloud>(prepare_view_cloud(*in.cloud, needs, sensor_samples, preprocess[mi]));
             if (out.cloud->empty()) out.error = "view " + std::to_string(view_list[a]) + ": no points left after preparation";
           } catch (const std::exception& e) {
             out.error = "view " + std::to_string(view_list[a]) + ": " + e.what();

@@ -9,17 +9,11 @@
 
 namespace synthreg::reg {
 
-/// The open3d_* method names, whether or not the backend was built.
-[[nodiscard]] const std::vector<std::string>& open3d_method_names();
-
 #if SYNTHREG_WITH_OPEN3D
 /// An open3d_* method (registration/peers/open3d_backend.cpp), nullptr for another name.
 /// Throws synthreg::Error for an unknown key or a bad value.
 [[nodiscard]] std::unique_ptr<Registration> make_open3d(const std::string& name, const MethodParams& params);
 #endif
-
-/// The pcl_* method names, whether or not the backend was built.
-[[nodiscard]] const std::vector<std::string>& pcl_method_names();
 
 #if SYNTHREG_WITH_PCL
 /// A pcl_* method (registration/peers/pcl_backend.cpp), nullptr for another name.
