@@ -7,23 +7,14 @@
 
 #include "synthreg/error.hpp"
 #include "synthreg/params.hpp"
+#include "test_support.hpp"
 
 using synthreg::Error;
 using synthreg::KeyValues;
 using synthreg::ParamReader;
+using synthreg::test::error_of;
 
 namespace {
-
-/// The message of the Error that `f` throws ("" if it throws none).
-template <class F>
-std::string error_of(F&& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 

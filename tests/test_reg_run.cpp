@@ -19,17 +19,9 @@
 namespace fs = std::filesystem;
 using namespace synthreg;
 using namespace synthreg::reg;
+using synthreg::test::error_of;
 
 namespace {
-
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
 
 bool contains(const std::string& text, const std::string& part) { return text.find(part) != std::string::npos; }
 
@@ -175,23 +167,6 @@ TEST(RegRun, AnUnknownMethodOrADatasetThatIsNotThereChangesNothing) {
   EXPECT_FALSE(fs::exists(o.output));
 }
 
-namespace {
-
-/// estimates.csv without its runtime_s column (the only bytes a resumed run may change).
-std::string estimates_without_runtime(const fs::path& file) {
-  std::ifstream in(file);
-  std::string out, line;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line[0] != '#') {
-      const std::size_t a = line.find(','), b = line.find(',', a + 1), c = line.find(',', b + 1);
-      line = line.substr(0, b + 1) + line.substr(c);
-    }
-    out += line + "\n";
-  }
-  return out;
-}
-
-}  // namespace
 
 TEST(RegRun, AnInterruptedRunResumedInProcessWritesTheSameResults) {
   test::TempDir dir("reg_run_resume");
@@ -242,7 +217,7 @@ TEST(RegRun, AnInterruptedRunResumedInProcessWritesTheSameResults) {
   EXPECT_TRUE(contains(lines[0], "icp_p2l: resuming, 2/")) << lines[0];
   EXPECT_FALSE(fs::exists(o.output / ".partial"));
   for (const char* m : {"icp_p2l", "ikcp_k1"}) {
-    EXPECT_EQ(estimates_without_runtime(dir / "whole" / m / "estimates.csv"), estimates_without_runtime(o.output / m / "estimates.csv"));
+    EXPECT_EQ(test::without_runtime(dir / "whole" / m / "estimates.csv"), test::without_runtime(o.output / m / "estimates.csv"));
     EXPECT_EQ(test::read_text(dir / "whole" / m / "iterations.csv"), test::read_text(o.output / m / "iterations.csv"));
     EXPECT_EQ(test::read_text(dir / "whole" / m / "method.json"), test::read_text(o.output / m / "method.json"));
   }

@@ -2,6 +2,7 @@
 // Helpers shared by the tests: temporary folders and small procedural scenes.
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -33,6 +34,8 @@ using Bytes = std::vector<std::uint8_t>;
 /// A results/<method>/estimates.csv without its runtime_s column, the one field that may differ
 /// between two runs of the same problems (DESIGN.md; regrun's determinism and --resume tests).
 [[nodiscard]] std::string without_runtime(const std::filesystem::path& estimates_csv);
+/// The message of the synthreg::Error that `f` throws; empty if it throws none.
+[[nodiscard]] std::string error_of(const std::function<void()>& f);
 /// Writes `text` byte for byte (binary mode).
 void write_text(const std::filesystem::path& path, const std::string& text);
 
