@@ -105,7 +105,7 @@ void BM_Registration(benchmark::State& state, const std::string& method) {
     r = reg->align(p.source, p.target, p.T_guess);
     benchmark::DoNotOptimize(r);
   }
-  if (r.status != "ok") state.SkipWithError(r.reason.c_str());
+  if (r.status != Status::ok) state.SkipWithError(r.reason.c_str());
   state.counters["points"] = static_cast<double>(p.source.size());
   state.counters["iterations"] = r.iterations;
   state.counters["fitness"] = r.fitness;

@@ -28,8 +28,8 @@ class Composite final : public Registration {
 
   [[nodiscard]] RegistrationResult align(const Cloud& source, const Cloud& target, const Mat4d& T_guess) const override {
     RegistrationResult g = global_->align(source, target, T_guess);
-    if (g.status != "ok") {
-      g.status = "failed";
+    if (g.status != Status::ok) {
+      g.status = Status::failed;
       g.reason = "global stage (" + global_->name() + "): " + g.reason;
       return g;
     }
@@ -42,8 +42,8 @@ class Composite final : public Registration {
       r.log.push_back(e);
     }
     r.iterations = g.iterations + l.iterations;
-    if (l.status != "ok") {
-      r.status = "failed";
+    if (l.status != Status::ok) {
+      r.status = Status::failed;
       r.reason = "local stage (" + local_->name() + "): " + l.reason;
     }
     return r;

@@ -123,7 +123,7 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
   if (why.empty()) why = check_cloud(target, "target", 3);
   if (why.empty()) why = check_attributes(source, target, options);
   if (!why.empty()) {
-    result.status = "failed";
+    result.status = Status::failed;
     result.reason = why;
     return result;
   }
@@ -282,8 +282,8 @@ RegistrationResult ikcp_align(const Cloud& source, const Cloud& target, const Ma
   for (const Vec3d& q : target.points) radius2 += (q - anchor).squaredNorm();
   settings.rotation_scale = std::sqrt(radius2 / static_cast<double>(target.size()));
   result = optimize(n, T_guess, settings, linearize_all);
-  if (result.status == "ok" && result.fitness * static_cast<double>(n) < 6.0) {
-    result.status = "failed";
+  if (result.status == Status::ok && result.fitness * static_cast<double>(n) < 6.0) {
+    result.status = Status::failed;
     result.reason = "fewer than 6 source points have a target neighbour within max_correspondence_distance";
   }
   return result;

@@ -88,7 +88,7 @@ RegistrationResult run_schedule(const SolverSettings& settings, const DistanceSc
     SolverSettings stage = settings;
     stage.options.max_correspondence_distance = distances[k];
     RegistrationResult r = run_stage(stage, total.T_target_source, k, last);
-    if (r.status != "ok") {
+    if (r.status != Status::ok) {
       if (!last) continue;
       r.T_target_source = total.T_target_source;
       r.log.insert(r.log.begin(), total.log.begin(), total.log.end());
@@ -115,7 +115,7 @@ RegistrationResult run_schedule(const SolverSettings& settings, const DistanceSc
 RegistrationResult failed_result(const Mat4d& T_guess, std::string reason) {
   RegistrationResult r;
   r.T_target_source = T_guess;
-  r.status = "failed";
+  r.status = Status::failed;
   r.reason = std::move(reason);
   return r;
 }

@@ -84,7 +84,7 @@ class MultiscaleIcp final : public Registration {
         level["optimizer"] = settings_.levenberg_marquardt ? "lm" : "gn";
         const RegistrationResult r = make_icp_p2l(level)->align(s, t, total.T_target_source);
         const bool last = l == kLevels - 1;
-        if (r.status != "ok") {
+        if (r.status != Status::ok) {
           if (last) {
             total.status = r.status;
             total.reason = "level " + std::to_string(l) + " (voxel " + std::to_string(voxel_[k]) + " m): " + r.reason;

@@ -86,7 +86,7 @@ MultiviewResult merge_views(const std::vector<std::shared_ptr<const Cloud>>& clo
     if (!clouds[best] || clouds[best]->empty()) continue;
     const Cloud target = merged_target();
     const RegistrationResult r = method.align(*clouds[best], target, out.T_world_camera[best]);
-    if (r.status == "ok" && r.T_target_source.allFinite()) out.T_world_camera[best] = r.T_target_source;
+    if (r.status == Status::ok && r.T_target_source.allFinite()) out.T_world_camera[best] = r.T_target_source;
     else out.status[best] = "failed: " + r.reason;
     append(merged, transformed(*clouds[best], out.T_world_camera[best]));
   }
@@ -98,7 +98,7 @@ MultiviewResult merge_views(const std::vector<std::shared_ptr<const Cloud>>& clo
         if (o != v && clouds[o] && !clouds[o]->empty()) append(others, transformed(*clouds[o], out.T_world_camera[o]));
       if (voxel > 0) others = voxel_select(others, voxel);
       const RegistrationResult r = method.align(*clouds[v], others, out.T_world_camera[v]);
-      if (r.status == "ok" && r.T_target_source.allFinite()) out.T_world_camera[v] = r.T_target_source;
+      if (r.status == Status::ok && r.T_target_source.allFinite()) out.T_world_camera[v] = r.T_target_source;
     }
   }
   out.description = {{"algorithm", "merging (IKCP Algorithm 3): greedy overlap order, each view registered to the merged cloud"},

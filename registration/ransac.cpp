@@ -279,7 +279,7 @@ class Ransac final : public Registration {
       const std::vector<Fpfh>& fs = pair.source_features;
       const std::vector<Fpfh>& ft = pair.target_features;
       RegistrationResult r = ransac_on_features(source, target, fs, ft, options_);
-      if (r.status != "ok") r.T_target_source = T_guess;
+      if (r.status != Status::ok) r.T_target_source = T_guess;
       return r;
     } catch (const std::exception& e) {
       return failed_result(T_guess, std::string("ransac: ") + e.what());

@@ -279,7 +279,7 @@ void run_problem(const RunContext& c, const MethodRun& m, const std::vector<View
       est.status = "timeout";
       est.reason = "over the --timeout of " + exact_number(c.options.timeout_s) + " s";
     } else {
-      est.status = r->status == "ok" ? "ok" : "failed";
+      est.status = status_name(r->status);
       est.reason = r->reason;
       est.T_target_source = r->T_target_source;
       if (!est.T_target_source.allFinite()) {

@@ -137,7 +137,7 @@ std::string check_cloud(const Cloud& cloud, const char* which, std::size_t min_p
 namespace {
 
 RegistrationResult failed(RegistrationResult result, std::string reason) {
-  result.status = "failed";
+  result.status = Status::failed;
   result.converged = false;
   result.reason = std::move(reason);
   return result;

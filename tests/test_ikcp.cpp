@@ -118,14 +118,14 @@ TEST(Ikcp, ConvergesFromPerturbationsForwardInverseShifted) {
     for (const Mat4d& dT : perturbations) {
       // Forward.
       RegistrationResult r = ikcp_align(p.source, p.target, dT * p.T_gt, o);
-      ASSERT_EQ(r.status, "ok") << r.reason;
+      ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
       EXPECT_LT(rre_deg(r.T_target_source, p.T_gt), 0.05) << "k=" << k;
       EXPECT_LT(rte_m(r.T_target_source, p.T_gt), 1e-3) << "k=" << k;
       EXPECT_FALSE(r.log.empty());
       // Inverse: target onto source.
       const Mat4d T_inv = rigid_inverse(p.T_gt);
       r = ikcp_align(p.target, p.source, dT * T_inv, o);
-      ASSERT_EQ(r.status, "ok") << r.reason;
+      ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
       EXPECT_LT(rre_deg(r.T_target_source, T_inv), 0.05) << "inverse k=" << k;
       EXPECT_LT(rte_m(r.T_target_source, T_inv), 1e-3) << "inverse k=" << k;
     }
@@ -135,7 +135,7 @@ TEST(Ikcp, ConvergesFromPerturbationsForwardInverseShifted) {
     const Mat4d shift = pose(0, 0, 0, Vec3d(1000.0, -500.0, 250.0));
     const Cloud far_target = transformed(p.target, shift);
     const RegistrationResult r = ikcp_align(p.source, far_target, shift * perturbations[1] * p.T_gt, o);
-    ASSERT_EQ(r.status, "ok") << r.reason;
+    ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
     EXPECT_LT(rre_deg(r.T_target_source, shift * p.T_gt), 0.05) << "shifted k=" << k;
     EXPECT_LT(rte_m(r.T_target_source, shift * p.T_gt), 1e-3) << "shifted k=" << k;
   }
@@ -152,7 +152,7 @@ TEST(Ikcp, ConvergesFromOtherLargePerturbations) {
     const Vec3d t = Vec3d(g(rng), g(rng), g(rng)).normalized() * 0.2;
     const Mat4d dT = make_pose(Eigen::AngleAxisd(10 * kDeg, axis).toRotationMatrix(), t);
     const RegistrationResult r = ikcp_align(p.source, p.target, dT * p.T_gt, fast_options(10));
-    ASSERT_EQ(r.status, "ok") << r.reason;
+    ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
     EXPECT_LT(rre_deg(r.T_target_source, p.T_gt), 0.05) << "trial " << trial;
     EXPECT_LT(rte_m(r.T_target_source, p.T_gt), 1e-3) << "trial " << trial;
   }
@@ -198,7 +198,7 @@ TEST(Ikcp, K1AndK5ConvergeFromModeratePerturbations) {
   for (int k : {1, 5})
   for (const Mat4d& dT : {pose(3 * kDeg, 0, 0, Vec3d(0.05, 0, 0)), pose(0, -2 * kDeg, 2 * kDeg, Vec3d(0, 0.03, -0.04))}) {
     const RegistrationResult r = ikcp_align(p.source, p.target, dT * p.T_gt, fast_options(k));
-    ASSERT_EQ(r.status, "ok") << r.reason;
+    ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
     EXPECT_LT(rre_deg(r.T_target_source, p.T_gt), 0.05);
     EXPECT_LT(rte_m(r.T_target_source, p.T_gt), 1e-3);
   }
@@ -211,7 +211,7 @@ TEST(Ikcp, K1WithoutColourIsSensorCovarianceGicp) {
                                            {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}});
   const Mat4d guess = pose(2 * kDeg, -1 * kDeg, 1 * kDeg, Vec3d(0.02, 0.01, -0.01)) * p.T_gt;
   const RegistrationResult r = ikcp_align(p.source, p.target, guess, o);
-  ASSERT_EQ(r.status, "ok") << r.reason;
+  ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
   const Mat4d ref = reference_gicp(p.source, p.target, guess, o.max_correspondence_distance, 100, 1e-10);
   EXPECT_LT(rre_deg(r.T_target_source, ref), 1e-6);
   EXPECT_LT(rte_m(r.T_target_source, ref), 1e-8);
@@ -246,8 +246,8 @@ TEST(Ikcp, OverrelaxationReachesThePlainFixedPointSooner) {
   relaxed.overrelax_max = 10.0;
   const RegistrationResult a = ikcp_align(p.source, p.target, guess, plain);
   const RegistrationResult b = ikcp_align(p.source, p.target, guess, relaxed);
-  ASSERT_EQ(a.status, "ok") << a.reason;
-  ASSERT_EQ(b.status, "ok") << b.reason;
+  ASSERT_EQ(a.status, synthreg::reg::Status::ok) << a.reason;
+  ASSERT_EQ(b.status, synthreg::reg::Status::ok) << b.reason;
   ASSERT_TRUE(a.converged);
   ASSERT_TRUE(b.converged);
   EXPECT_LT(rre_deg(a.T_target_source, b.T_target_source), 1e-5);
@@ -264,7 +264,7 @@ TEST(Ikcp, BitIdenticalAcrossThreadCounts) {
   const RegistrationResult a = ikcp_align(p.source, p.target, guess, o);
   o.threads = 2;
   const RegistrationResult b = ikcp_align(p.source, p.target, guess, o);
-  ASSERT_EQ(a.status, "ok");
+  ASSERT_EQ(a.status, synthreg::reg::Status::ok);
   EXPECT_EQ(std::memcmp(a.T_target_source.data(), b.T_target_source.data(), sizeof(double) * 16), 0);
   ASSERT_EQ(a.log.size(), b.log.size());
   for (std::size_t i = 0; i < a.log.size(); ++i) EXPECT_EQ(a.log[i].rmse, b.log[i].rmse);
@@ -275,10 +275,10 @@ TEST(Ikcp, DegenerateInputFailsWithReason) {
   const IkcpOptions o = fast_options(10);
   Cloud empty;
   RegistrationResult r = ikcp_align(empty, p.target, Mat4d::Identity(), o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
   EXPECT_NE(r.reason.find("source"), std::string::npos);
   r = ikcp_align(p.source, empty, Mat4d::Identity(), o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
 
   Cloud line;
   for (int i = 0; i < 100; ++i) {
@@ -288,23 +288,23 @@ TEST(Ikcp, DegenerateInputFailsWithReason) {
     line.covariances.push_back(Mat3d::Identity() * 1e-6);
   }
   r = ikcp_align(line, line, Mat4d::Identity(), o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
   EXPECT_NE(r.reason.find("collinear"), std::string::npos) << r.reason;
 
   Cloud nan_cloud = p.source;
   nan_cloud.points[5].x() = std::nan("");
   r = ikcp_align(nan_cloud, p.target, p.T_gt, o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
   EXPECT_NE(r.reason.find("finite"), std::string::npos) << r.reason;
 
   Cloud no_cov = p.source;
   no_cov.covariances.clear();
   r = ikcp_align(no_cov, p.target, p.T_gt, o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
 
   // No overlap at all: the target far beyond the gate.
   r = ikcp_align(p.source, transformed(p.target, pose(0, 0, 0, Vec3d(50, 0, 0))), p.T_gt, o);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
 }
 
 TEST(Ikcp, ParametersAndNames) {

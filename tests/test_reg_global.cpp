@@ -343,7 +343,7 @@ TEST_F(RegGlobal, RansacRecoversALargeMisplacementOnTheRoom) {
   const auto t_start = std::chrono::steady_clock::now();
   const RegistrationResult one = make_registration("ransac", {{"threads", "1"}})->align(p.source, p.target, p.T_guess);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  ASSERT_EQ(one.status, "ok") << one.reason;
+  ASSERT_EQ(one.status, synthreg::reg::Status::ok) << one.reason;
   const auto [rre, rte] = pose_error(one.T_target_source, p.T_gt);
   EXPECT_LT(rre, 10.0);
   EXPECT_LT(rte, 0.6);
@@ -351,7 +351,7 @@ TEST_F(RegGlobal, RansacRecoversALargeMisplacementOnTheRoom) {
   EXPECT_LT(rte, 0.05);
 
   const RegistrationResult two = make_registration("ransac", {{"threads", "2"}})->align(p.source, p.target, p.T_guess);
-  ASSERT_EQ(two.status, "ok") << two.reason;
+  ASSERT_EQ(two.status, synthreg::reg::Status::ok) << two.reason;
   EXPECT_EQ(std::memcmp(one.T_target_source.data(), two.T_target_source.data(), sizeof(Mat4d)), 0)
       << "1 and 2 threads differ";
   EXPECT_EQ(one.iterations, two.iterations);
@@ -365,7 +365,7 @@ TEST_F(RegGlobal, RansacRecoversALargeMisplacementOnTheRoom) {
   estimate_normals(target);
   const auto composite = make_registration("ransac+icp_p2l");
   const RegistrationResult refined = composite->align(source, target, p.T_guess);
-  ASSERT_EQ(refined.status, "ok") << refined.reason;
+  ASSERT_EQ(refined.status, synthreg::reg::Status::ok) << refined.reason;
   const auto [rre2, rte2] = pose_error(refined.T_target_source, p.T_gt);
   EXPECT_LT(rre2, 1.0);
   EXPECT_LT(rte2, 0.01);
@@ -378,12 +378,12 @@ TEST_F(RegGlobal, FgrRecoversALargeMisplacementOnTheRoom) {
   const auto t_start = std::chrono::steady_clock::now();
   const RegistrationResult one = make_registration("fgr", {{"threads", "1"}})->align(p.source, p.target, p.T_guess);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  ASSERT_EQ(one.status, "ok") << one.reason;
+  ASSERT_EQ(one.status, synthreg::reg::Status::ok) << one.reason;
   const auto [rre, rte] = pose_error(one.T_target_source, p.T_gt);
   EXPECT_LT(rre, 10.0);
   EXPECT_LT(rte, 0.6);
   const RegistrationResult two = make_registration("fgr", {{"threads", "2"}})->align(p.source, p.target, p.T_guess);
-  ASSERT_EQ(two.status, "ok") << two.reason;
+  ASSERT_EQ(two.status, synthreg::reg::Status::ok) << two.reason;
   EXPECT_EQ(std::memcmp(one.T_target_source.data(), two.T_target_source.data(), sizeof(Mat4d)), 0)
       << "1 and 2 threads differ";
   EXPECT_EQ(one.log.size(), 64u);
@@ -392,7 +392,7 @@ TEST_F(RegGlobal, FgrRecoversALargeMisplacementOnTheRoom) {
   estimate_normals(source);
   estimate_normals(target);
   const RegistrationResult refined = make_registration("fgr+icp_p2l")->align(source, target, p.T_guess);
-  ASSERT_EQ(refined.status, "ok") << refined.reason;
+  ASSERT_EQ(refined.status, synthreg::reg::Status::ok) << refined.reason;
   const auto [rre2, rte2] = pose_error(refined.T_target_source, p.T_gt);
   EXPECT_LT(rre2, 1.0);
   EXPECT_LT(rte2, 0.01);
@@ -438,11 +438,11 @@ TEST_F(RegGlobal, BadInputFailsWithAReason) {
     for (const auto* m : {ransac.get(), composite.get(), fgr.get()}) {
       RegistrationResult r;
       ASSERT_NO_THROW(r = m->align(*bad, room, guess));
-      EXPECT_EQ(r.status, "failed") << m->name();
+      EXPECT_EQ(r.status, synthreg::reg::Status::failed) << m->name();
       EXPECT_FALSE(r.reason.empty());
       EXPECT_TRUE(r.T_target_source.isApprox(guess));
       ASSERT_NO_THROW(r = m->align(room, *bad, guess));
-      EXPECT_EQ(r.status, "failed") << m->name();
+      EXPECT_EQ(r.status, synthreg::reg::Status::failed) << m->name();
     }
   }
   RegistrationResult r = ransac->align(two, room, guess);
@@ -455,7 +455,7 @@ TEST_F(RegGlobal, BadInputFailsWithAReason) {
   Cloud no_normals = room;
   no_normals.normals.clear();
   r = make_registration("ransac", {{"voxel_size", "0"}})->align(no_normals, room, guess);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
   EXPECT_NE(r.reason.find("normals"), std::string::npos) << r.reason;
   EXPECT_THROW((void)compute_fpfh(no_normals), Error);
   // Points farther apart than the feature radius: every descriptor is zero, nothing to match on.
@@ -463,10 +463,10 @@ TEST_F(RegGlobal, BadInputFailsWithAReason) {
   for (int i = 0; i < 5; ++i)
     for (int j = 0; j < 5; ++j) sparse.points.emplace_back(1.0 * i, 1.0 * j, 3.0 + 0.5 * ((i * j) % 3));
   r = ransac->align(sparse, sparse, guess);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
   EXPECT_FALSE(r.reason.empty());
   const RegistrationResult f = fgr->align(sparse, sparse, guess);
-  EXPECT_EQ(f.status, "failed");
+  EXPECT_EQ(f.status, synthreg::reg::Status::failed);
   EXPECT_FALSE(f.reason.empty());
   std::printf("[ measured ] fgr sparse-cloud reason: %s\n", f.reason.c_str());
   std::printf("[ measured ] sparse-cloud reason: %s\n", r.reason.c_str());

@@ -83,7 +83,7 @@ void expect_solves(const std::string& method, const Problem& pr, const std::stri
     const Mat4d C = translation(centroid(pr.target.points));
     const Mat4d T_guess = C * T_pert * C.inverse() * pr.T_target_source;
     const RegistrationResult r = reg->align(pr.source, pr.target, T_guess);
-    ASSERT_EQ(r.status, "ok") << method << " " << what << ": " << r.reason;
+    ASSERT_EQ(r.status, synthreg::reg::Status::ok) << method << " " << what << ": " << r.reason;
     const auto [rre, rte] = pose_error(r.T_target_source, pr.T_target_source);
     EXPECT_LT(rre, 0.05) << method << " " << what << " perturbation " << k << ": " << r.iterations << " iterations, "
                          << (r.converged ? "converged" : "not converged");
@@ -106,7 +106,7 @@ TEST_P(EveryMethod, BitIdenticalAtOneAndTwoThreads) {
   const Mat4d T_guess = perturbations()[0] * pr.T_target_source;
   const RegistrationResult a = make_registration(GetParam(), p1)->align(pr.source, pr.target, T_guess);
   const RegistrationResult b = make_registration(GetParam(), p2)->align(pr.source, pr.target, T_guess);
-  ASSERT_EQ(a.status, "ok");
+  ASSERT_EQ(a.status, synthreg::reg::Status::ok);
   for (int i = 0; i < 16; ++i) EXPECT_EQ(a.T_target_source(i), b.T_target_source(i)) << GetParam() << " entry " << i;
   EXPECT_EQ(a.iterations, b.iterations);
   EXPECT_EQ(a.rmse, b.rmse);
@@ -118,7 +118,7 @@ TEST_P(EveryMethod, DegenerateInputFailsCleanly) {
   auto expect_failed = [&](const Cloud& s, const Cloud& t, const char* what) {
     RegistrationResult r;
     EXPECT_NO_THROW(r = reg->align(s, t, Mat4d::Identity())) << what;
-    EXPECT_EQ(r.status, "failed") << GetParam() << ": " << what;
+    EXPECT_EQ(r.status, synthreg::reg::Status::failed) << GetParam() << ": " << what;
     EXPECT_FALSE(r.reason.empty()) << what;
   };
   Cloud empty;
@@ -143,7 +143,7 @@ TEST_P(EveryMethod, DegenerateInputFailsCleanly) {
   Mat4d bad = Mat4d::Identity();
   bad(0, 3) = std::numeric_limits<double>::infinity();
   RegistrationResult r = reg->align(pr.source, pr.target, bad);
-  EXPECT_EQ(r.status, "failed");
+  EXPECT_EQ(r.status, synthreg::reg::Status::failed);
 }
 
 TEST_P(EveryMethod, ParametersListEveryKeyAndRoundTrip) {
@@ -185,7 +185,7 @@ TEST(RegSolver, RobustKernelsDownweightOutliers) {
                                                  {"max_correspondence_distance", "0.1"}, {"max_iterations", "100"},
                                                  {"translation_tolerance", "1e-9"}, {"rotation_tolerance", "1e-9"}});
   const RegistrationResult r = reg->align(pr.source, pr.target, pose(3.0, Vec3d(0, 0, 1), Vec3d(0.02, 0, 0)) * pr.T_target_source);
-  ASSERT_EQ(r.status, "ok") << r.reason;
+  ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
   const auto [rre, rte] = pose_error(r.T_target_source, pr.T_target_source);
   EXPECT_LT(rre, 0.05);
   EXPECT_LT(rte, 1e-3);
@@ -196,7 +196,7 @@ TEST(RegSolver, LevenbergMarquardtConverges) {
   MethodParams p = tight("gicp");
   p["optimizer"] = "lm";
   const RegistrationResult r = make_registration("gicp", p)->align(pr.source, pr.target, perturbations()[2] * pr.T_target_source);
-  ASSERT_EQ(r.status, "ok") << r.reason;
+  ASSERT_EQ(r.status, synthreg::reg::Status::ok) << r.reason;
   const auto [rre, rte] = pose_error(r.T_target_source, pr.T_target_source);
   EXPECT_LT(rre, 0.05);
   EXPECT_LT(rte, 1e-3);

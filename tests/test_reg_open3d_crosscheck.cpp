@@ -117,7 +117,7 @@ class RegOpen3d : public ::testing::Test {
                                    {"coarse_correspondence_distance", "0"},
                                    {"translation_tolerance", "1e-10"}, {"rotation_tolerance", "1e-10"}})
             ->align(source, target, T_guess);
-    ASSERT_EQ(ours.status, "ok") << ours.reason;
+    ASSERT_EQ(ours.status, synthreg::reg::Status::ok) << ours.reason;
     if (ours_out) *ours_out = ours.T_target_source;
     if (open3d_out) *open3d_out = T_o3d;
     const auto [dr, dt] = pose_error(ours.T_target_source, T_o3d);
@@ -144,7 +144,7 @@ class RegOpen3d : public ::testing::Test {
                                                {"coarse_correspondence_distance", "0"}, {"relative_fitness", "1e-12"},
                                                {"relative_rmse", "1e-12"}})
             ->align(source, target, T_guess);
-    ASSERT_EQ(peer.status, "ok") << peer.reason;
+    ASSERT_EQ(peer.status, synthreg::reg::Status::ok) << peer.reason;
     const auto [pr, pt] = pose_error(peer.T_target_source, T_o3d);
     // GICP: the backend hands Open3D our covariances I − (1 − ε)·n·nᵀ, the Python run lets Open3D
     // build R·diag(ε, 1, 1)·Rᵀ from the same normals — equal but for rounding, which moves the
@@ -261,14 +261,14 @@ TEST_F(RegOpen3d, PeerBadInputIsAFailedStatus) {
   for (const char* m : {"open3d_icp_p2p", "open3d_icp_p2l", "open3d_gicp", "open3d_color_icp", "open3d_ransac", "open3d_fgr"}) {
     const auto reg = make_registration(m);
     const RegistrationResult r = reg->align(tiny, target, I);
-    EXPECT_EQ(r.status, "failed") << m;
+    EXPECT_EQ(r.status, synthreg::reg::Status::failed) << m;
     EXPECT_FALSE(r.reason.empty()) << m;
     EXPECT_EQ(r.T_target_source, I) << m;
   }
   Cloud bare = target;  // no covariances: GICP must say so
   bare.covariances.clear();
   const RegistrationResult g = make_registration("open3d_gicp")->align(bare, bare, I);
-  EXPECT_EQ(g.status, "failed");
+  EXPECT_EQ(g.status, synthreg::reg::Status::failed);
   EXPECT_NE(g.reason.find("covariances"), std::string::npos) << g.reason;
   EXPECT_THROW((void)make_registration("open3d_icp_p2l", {{"translation_tolerance", "1e-6"}}), Error);
   EXPECT_THROW((void)make_registration("open3d_icp_p2p", {{"kernel", "huber"}}), Error);

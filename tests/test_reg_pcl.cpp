@@ -45,7 +45,7 @@ RegistrationResult run(const std::string& method, const Cloud& source, const Clo
 void expect_reaches(const std::string& tag, const std::string& method, const Cloud& source, const Cloud& target,
                     const Mat4d& T_guess, const Mat4d& T_gt, Bound bound, const MethodParams& params = {}) {
   const RegistrationResult r = run(method, source, target, T_guess, params);
-  ASSERT_EQ(r.status, "ok") << tag << " " << method << ": " << r.reason;
+  ASSERT_EQ(r.status, synthreg::reg::Status::ok) << tag << " " << method << ": " << r.reason;
   const auto [rre, rte] = pose_error(r.T_target_source, T_gt);
   std::printf("[ measured ] %s %s: RRE %.2e deg, RTE %.3e mm, %d iterations, fitness %.4f, rmse %.3e m, converged %d\n",
               tag.c_str(), method.c_str(), rre, 1e3 * rte, r.iterations, r.fitness, r.rmse, r.converged ? 1 : 0);
@@ -137,8 +137,8 @@ TEST_F(RegPclRoom, PclGicpAgreesWithOurs) {
   const MethodParams tight = {{"translation_tolerance", "1e-9"}, {"rotation_tolerance", "1e-9"}, {"max_iterations", "100"}};
   const RegistrationResult ours = run("gicp", *source_, *target_, T_guess_, tight);
   const RegistrationResult peer = run("pcl_gicp", *source_, *target_, T_guess_, tight);
-  ASSERT_EQ(ours.status, "ok") << ours.reason;
-  ASSERT_EQ(peer.status, "ok") << peer.reason;
+  ASSERT_EQ(ours.status, synthreg::reg::Status::ok) << ours.reason;
+  ASSERT_EQ(peer.status, synthreg::reg::Status::ok) << peer.reason;
   const auto [dr, dt] = pose_error(peer.T_target_source, ours.T_target_source);
   std::printf("[ measured ] room pcl_gicp vs gicp: %.2e deg, %.3e mm; fitness %.5f vs %.5f; %d vs %d iterations\n", dr,
               1e3 * dt, peer.fitness, ours.fitness, peer.iterations, ours.iterations);
@@ -167,25 +167,25 @@ TEST(RegPcl, BadInputIsAFailedStatus) {
                                      {"NaN point", &nan}, {"collinear", &line}}) {
       for (const bool as_source : {true, false}) {
         const RegistrationResult r = as_source ? run(m, *cloud, target, I) : run(m, target, *cloud, I);
-        EXPECT_EQ(r.status, "failed") << m << " " << what;
+        EXPECT_EQ(r.status, synthreg::reg::Status::failed) << m << " " << what;
         EXPECT_FALSE(r.reason.empty()) << m << " " << what;
         EXPECT_EQ(r.T_target_source, I) << m << " " << what;
       }
     }
     if (!pcl_built()) {
       const RegistrationResult r = run(m, target, target, I);
-      EXPECT_EQ(r.status, "failed");
+      EXPECT_EQ(r.status, synthreg::reg::Status::failed);
       EXPECT_NE(r.reason.find("not built"), std::string::npos) << r.reason;
       continue;
     }
     if (std::string(m) != "pcl_ndt") {
       const RegistrationResult r = run(m, bare, target, I);
-      EXPECT_EQ(r.status, "failed") << m;
+      EXPECT_EQ(r.status, synthreg::reg::Status::failed) << m;
       EXPECT_NE(r.reason.find(std::string(m) == "pcl_gicp" ? "covariances" : "colours"), std::string::npos) << r.reason;
     }
     // Far apart: no correspondences at all within the distance.
     const RegistrationResult far = run(m, target, target, translation(Vec3d(10, 0, 0)));
-    EXPECT_EQ(far.status, "failed") << m;
+    EXPECT_EQ(far.status, synthreg::reg::Status::failed) << m;
     EXPECT_FALSE(far.reason.empty()) << m;
     std::printf("[ measured ] %s far apart: %s\n", m, far.reason.c_str());
   }

@@ -160,7 +160,7 @@ TEST_P(RegRoomConvergence, ForwardInverseShifted) {
       const auto t0 = std::chrono::steady_clock::now();
       const RegistrationResult r = reg->align(pr.source, pr.target, T_guess);
       const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      ASSERT_EQ(r.status, "ok") << method << " " << scene << " " << what << ": " << r.reason;
+      ASSERT_EQ(r.status, synthreg::reg::Status::ok) << method << " " << scene << " " << what << ": " << r.reason;
       // Shifted: RTE in the unshifted frame (else a 0.02° rotation error reads as 50 mm at 144 m).
       const Mat4d S_inv = pr.shift.inverse();
       const auto [rre, rte] = pose_error(S_inv * r.T_target_source * pr.shift, S_inv * pr.T_target_source * pr.shift);

@@ -89,7 +89,7 @@ TEST_P(RegViewPair, CoarseThenFineReachesTheTruth) {
     }
     for (const MethodParams& stage : {coarse, fine}) {
       const RegistrationResult r = make_registration(method, stage)->align(*source_, *target_, T);
-      ASSERT_EQ(r.status, "ok") << method << ": " << r.reason;
+      ASSERT_EQ(r.status, synthreg::reg::Status::ok) << method << ": " << r.reason;
       T = r.T_target_source;
       const auto [e_r, e_t] = pose_error(T, T_gt_);
       std::printf("[ stage    ] %s: %d iterations, RRE %.4f deg, RTE %.2f mm\n", method.c_str(), r.iterations, e_r, 1e3 * e_t);

@@ -122,7 +122,7 @@ RegistrationResult from_open3d(const o3r::RegistrationResult& r) {
   out.fitness = r.fitness_;
   out.converged = true;  // the local methods set it from the iteration count
   if (r.correspondence_set_.empty()) {
-    out.status = "failed";
+    out.status = Status::failed;
     out.reason = "no correspondences within max_correspondence_distance";
   }
   return out;

@@ -139,7 +139,7 @@ void score(const Cloud& source, const KdTree& target_tree, const Mat4d& T_target
   r.rmse = inliers > 0 ? std::sqrt(sum / static_cast<double>(inliers)) : 0.0;
   r.fitness = static_cast<double>(inliers) / static_cast<double>(source.size());
   if (inliers == 0) {
-    r.status = "failed";
+    r.status = Status::failed;
     r.converged = false;
     r.reason = "no correspondences within max_correspondence_distance";
   }

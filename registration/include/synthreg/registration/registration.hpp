@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -36,6 +37,12 @@ struct IterationLog {
   double fitness = 0.0;  ///< inliers / source points
 };
 
+/// How an alignment ended. Text ("ok", "failed") only where results are written: regrun's
+/// estimates.csv, multiview's per-view status (status_name).
+enum class Status { ok, failed };
+[[nodiscard]] inline const char* status_name(Status s) { return s == Status::ok ? "ok" : "failed"; }
+inline std::ostream& operator<<(std::ostream& os, Status s) { return os << status_name(s); }  // test and log messages
+
 struct RegistrationResult {
   Mat4d T_target_source = Mat4d::Identity();
   bool converged = false;
@@ -43,7 +50,7 @@ struct RegistrationResult {
   double rmse = 0.0;
   double fitness = 0.0;
   std::vector<IterationLog> log;
-  std::string status = "ok";   ///< ok | failed (with `reason`)
+  Status status = Status::ok;  ///< failed: with `reason`
   std::string reason;
 };
 
@@ -64,7 +71,7 @@ class Registration {
   [[nodiscard]] virtual nlohmann::json parameters() const = 0;
   [[nodiscard]] virtual CloudNeeds needs() const = 0;
   /// Aligns source onto target from `T_guess` (source → target). Degenerate input (too few
-  /// points, a collinear cloud, missing attributes) gives status "failed" with the reason,
+  /// points, a collinear cloud, missing attributes) gives Status::failed with the reason,
   /// never an exception or a crash.
   [[nodiscard]] virtual RegistrationResult align(const Cloud& source, const Cloud& target,
                                                  const Mat4d& T_guess) const = 0;
