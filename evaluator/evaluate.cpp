@@ -286,7 +286,7 @@ Evaluation evaluate(const EvalOptions& options) {
         issue("duplicate_id", c.file, "line " + std::to_string(line) + ": a second row for id " + std::to_string(c.estimate.id) + " (the first is kept)");
         return;
       }
-      if (c.estimate.status == "invalid_output") issue("broken_row", c.file, c.estimate.reason);
+      if (c.estimate.status == EstimateStatus::invalid_output) issue("broken_row", c.file, c.estimate.reason);
       by_id.emplace(c.estimate.id, c);
     };
     std::vector<fs::path> files;
@@ -311,11 +311,11 @@ Evaluation evaluate(const EvalOptions& options) {
             bool used = false;
             for (const Problem& p : ctx->problems)  // every problem of the pair (source = j, target = i)
               if (p.source == e.j && p.target == e.i) {
-                Candidate c{{}, "3dmatch_log", f.string(), false};
+                Candidate c{Estimate(), "3dmatch_log", f.string(), false};
                 c.estimate.id = p.id;
                 c.estimate.runtime_s = kNaN;
                 c.estimate.T_target_source = e.T;
-                if (!e.valid) c.estimate.status = "invalid_output", c.estimate.reason = e.reason;
+                if (!e.valid) c.estimate.status = EstimateStatus::invalid_output, c.estimate.reason = e.reason;
                 offer(c, e.line);
                 used = true;
               }
@@ -328,7 +328,7 @@ Evaluation evaluate(const EvalOptions& options) {
           const FontanaFile file = read_fontana_results(f);
           for (const ReadIssue& i : file.issues) issue("reader", f, i.message);
           for (const FontanaRow& r : file.rows) {
-            Candidate c{{}, "fontana", f.string(), true};
+            Candidate c{Estimate(), "fontana", f.string(), true};
             c.estimate.id = r.id;
             c.estimate.status = r.status;
             c.estimate.reason = r.reason;
@@ -377,7 +377,7 @@ Evaluation evaluate(const EvalOptions& options) {
         std::optional<Mat4d> T_est;
         const auto it = by_id.find(p.id);
         if (it == by_id.end()) {
-          row.status = "missing";
+          row.status = EstimateStatus::missing;
           row.reason = "no result row for this problem";
           row.runtime_s = kNaN;
         } else {
@@ -386,11 +386,11 @@ Evaluation evaluate(const EvalOptions& options) {
           row.status = c.estimate.status;
           row.reason = c.estimate.reason;
           row.runtime_s = c.estimate.runtime_s;
-          if (row.status == "ok") {
+          if (row.status == EstimateStatus::ok) {
             const RigidCheck check = check_rigid(c.estimate.T_target_source, options.ortho_tolerance, options.repair_limit);
             row.defect = check.defect;
             if (!check.valid) {
-              row.status = "invalid_output";
+              row.status = EstimateStatus::invalid_output;
               row.reason = "estimate: " + check.reason;
             } else {
               row.repaired = check.repaired;
@@ -415,9 +415,9 @@ Evaluation evaluate(const EvalOptions& options) {
       });
       std::size_t missing = 0, repaired = 0;
       for (std::size_t k = first; k < ev.rows.size(); ++k) {
-        missing += ev.rows[k].status == "missing";
+        missing += ev.rows[k].status == EstimateStatus::missing;
         repaired += ev.rows[k].repaired;
-        if (ev.rows[k].status == "invalid_output" && ev.rows[k].reason.starts_with("estimate: "))
+        if (ev.rows[k].status == EstimateStatus::invalid_output && ev.rows[k].reason.starts_with("estimate: "))
           issue("broken_row", m.folder, "problem " + std::to_string(ev.rows[k].id) + ": " + ev.rows[k].reason);
       }
       if (missing) issue("missing_rows", m.folder, std::to_string(missing) + " of " + std::to_string(ctx->problems.size()) + " problems have no result row", missing);

@@ -30,7 +30,7 @@ std::string per_problem_csv(const Evaluation& ev) {
       std::string(ev.options.threedmatch_compat ? "rmse_3dmatch_approx,recalled_3dmatch," : "") + "reason\n";
   for (const ProblemRow& r : ev.rows) {
     out += clean(r.method) + "," + clean(r.dataset) + "," + clean(r.scene) + "," + clean(r.sensor) + "," + std::to_string(r.id) + "," +
-           std::to_string(r.source) + "," + std::to_string(r.target) + "," + r.status + "," + r.format + "," + csv_number(r.runtime_s);
+           std::to_string(r.source) + "," + std::to_string(r.target) + "," + status_name(r.status) + "," + r.format + "," + csv_number(r.runtime_s);
     for (double v : {r.est.rre_deg, r.est.rte_m, r.est.rmse_m, r.est.mae_m, r.est.fontana_err}) out += "," + csv_number(v);
     out += std::string(",") + (r.success ? "1" : "0") + "," + (r.recalled ? "1" : "0");
     for (double v : {r.init.rre_deg, r.init.rte_m, r.init.rmse_m, r.init.mae_m, r.init.fontana_err, r.init_rot_deg, r.init_trans_m,

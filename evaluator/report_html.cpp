@@ -79,7 +79,7 @@ std::string report_html(const Evaluation& ev, const std::vector<GroupSummary>& s
       b.push_back({method, rte_t, rate_below(rows, "rte_m", rte_t)});
       std::vector<double> f;
       for (const ProblemRow* r : rows)
-        if (r->status == "ok" && std::isfinite(r->est.fontana_err)) f.push_back(r->est.fontana_err);
+        if (r->status == EstimateStatus::ok && std::isfinite(r->est.fontana_err)) f.push_back(r->est.fontana_err);
       std::sort(f.begin(), f.end());
       PlotSeries e{method, f, {}};
       for (std::size_t k = 0; k < f.size(); ++k) e.y.push_back(static_cast<double>(k + 1) / static_cast<double>(rows.size()));
@@ -88,7 +88,7 @@ std::string report_html(const Evaluation& ev, const std::vector<GroupSummary>& s
       PlotSeries s1{method, {}, {}}, s2{method, {}, {}};
       std::vector<double> err, rot, ov;
       for (const ProblemRow* r : rows)
-        if (r->status == "ok") {
+        if (r->status == EstimateStatus::ok) {
           s1.x.push_back(r->init_rot_deg), s1.y.push_back(r->est.rre_deg);
           s2.x.push_back(r->overlap_src), s2.y.push_back(r->est.rre_deg);
         }

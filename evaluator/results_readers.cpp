@@ -109,22 +109,22 @@ FontanaFile read_fontana_results(const fs::path& path) {
     r.id = std::stoull(id);
     const std::string at = "line " + std::to_string(no) + ": ";
     if (cells.size() != 5) {
-      r.status = "invalid_output", r.reason = at + "expected 5 ';'-separated fields, got " + std::to_string(cells.size());
+      r.status = EstimateStatus::invalid_output, r.reason = at + "expected 5 ';'-separated fields, got " + std::to_string(cells.size());
     } else if (!numbers(cells[3], v) || v.size() != 16) {
-      r.status = "invalid_output", r.reason = at + "transformation is not 16 numbers";
+      r.status = EstimateStatus::invalid_output, r.reason = at + "transformation is not 16 numbers";
     } else {
       for (int k = 0; k < 16; ++k) r.T_correction(k / 4, k % 4) = v[static_cast<std::size_t>(k)];
       std::string status = cells[4];
       status.erase(0, status.find_first_not_of(" \t"));
       status.erase(status.find_last_not_of(" \t") + 1);
       if (status == "ok") {
-        if (!r.T_correction.allFinite()) r.status = "invalid_output", r.reason = at + "transformation has a non-finite entry";
+        if (!r.T_correction.allFinite()) r.status = EstimateStatus::invalid_output, r.reason = at + "transformation has a non-finite entry";
       } else if (status == "OOM") {
-        r.status = "oom", r.reason = "OOM";
+        r.status = EstimateStatus::oom, r.reason = "OOM";
       } else if (status == "runtime_error") {
-        r.status = "failed", r.reason = "runtime_error";
+        r.status = EstimateStatus::failed, r.reason = "runtime_error";
       } else {
-        r.status = "invalid_output", r.reason = at + "unknown status_code '" + status + "'";
+        r.status = EstimateStatus::invalid_output, r.reason = at + "unknown status_code '" + status + "'";
       }
     }
     file.rows.push_back(r);

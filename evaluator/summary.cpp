@@ -56,7 +56,7 @@ double metric_of(const ProblemRow& r, const std::string& name) {
 
 std::vector<double> rate_below(const std::vector<const ProblemRow*>& rows, const std::string& metric, const std::vector<double>& thresholds) {
   std::vector<double> v;
-  for (const ProblemRow* r : rows) v.push_back(r->status == "ok" ? metric_of(*r, metric) : kNaN);
+  for (const ProblemRow* r : rows) v.push_back(r->status == EstimateStatus::ok ? metric_of(*r, metric) : kNaN);
   std::vector<double> out;
   for (double t : thresholds) {
     std::size_t k = 0;
@@ -85,12 +85,12 @@ std::vector<GroupSummary> summarise(const Evaluation& ev, const SummaryOptions& 
     std::size_t success = 0, recalled = 0, recalled_3dmatch = 0;
     std::vector<double> runtime;
     for (const ProblemRow* r : rows) {
-      g.n_ok += r->status == "ok";
-      g.n_failed += r->status == "failed";
-      g.n_timeout += r->status == "timeout";
-      g.n_oom += r->status == "oom";
-      g.n_invalid += r->status == "invalid_output";
-      g.n_missing += r->status == "missing";
+      g.n_ok += r->status == EstimateStatus::ok;
+      g.n_failed += r->status == EstimateStatus::failed;
+      g.n_timeout += r->status == EstimateStatus::timeout;
+      g.n_oom += r->status == EstimateStatus::oom;
+      g.n_invalid += r->status == EstimateStatus::invalid_output;
+      g.n_missing += r->status == EstimateStatus::missing;
       g.n_repaired += r->repaired;
       success += r->success;
       recalled += r->recalled;
@@ -111,7 +111,7 @@ std::vector<GroupSummary> summarise(const Evaluation& ev, const SummaryOptions& 
       for (const std::string& c : summary_covariates()) {
         std::vector<double> a, b;
         for (const ProblemRow* r : rows)
-          if (r->status == "ok") a.push_back(metric_of(*r, m)), b.push_back(metric_of(*r, c));
+          if (r->status == EstimateStatus::ok) a.push_back(metric_of(*r, m)), b.push_back(metric_of(*r, c));
         g.rho[m + "~" + c] = spearman(a, b);
       }
     }

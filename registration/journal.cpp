@@ -38,7 +38,7 @@ std::string record_json(std::size_t index, const Estimate& e, const std::vector<
     for (int c = 0; c < 4; ++c) T.push_back(exact_number(e.T_target_source(r, c)));
   nlohmann::json its = nlohmann::json::array();
   for (const IterationRecord& it : iterations) its.push_back({it.iteration, exact_number(it.rmse), exact_number(it.fitness)});
-  const nlohmann::json j = {{"index", index},      {"id", e.id},         {"status", e.status},    {"runtime_s", exact_number(e.runtime_s)},
+  const nlohmann::json j = {{"index", index},      {"id", e.id},         {"status", status_name(e.status)},    {"runtime_s", exact_number(e.runtime_s)},
                             {"T_target_source", T}, {"reason", e.reason}, {"iterations", its}};
   return j.dump() + "\n";
 }
@@ -121,7 +121,9 @@ bool Journal::read(std::size_t index, std::uint64_t id, Estimate& e, std::vector
     if (j.at("index").get<std::size_t>() != index || j.at("id").get<std::uint64_t>() != id) return false;
     Estimate out;
     out.id = id;
-    out.status = j.at("status").get<std::string>();
+    const std::optional<EstimateStatus> status = parse_status(j.at("status").get<std::string>());
+    if (!status) return false;
+    out.status = *status;
     out.reason = j.at("reason").get<std::string>();
     const auto runtime = exact_value(j.at("runtime_s"));
     const nlohmann::json& T = j.at("T_target_source");

@@ -276,21 +276,21 @@ void run_problem(const RunContext& c, const MethodRun& m, const std::vector<View
     const std::optional<RegistrationResult> r =
         align_with_timeout(m.method, prepared[p.source].cloud, prepared[p.target].cloud, guess, c.options.timeout_s);
     if (!r) {
-      est.status = "timeout";
+      est.status = EstimateStatus::timeout;
       est.reason = "over the --timeout of " + exact_number(c.options.timeout_s) + " s";
     } else {
-      est.status = status_name(r->status);
+      est.status = r->status == Status::ok ? EstimateStatus::ok : EstimateStatus::failed;
       est.reason = r->reason;
       est.T_target_source = r->T_target_source;
       if (!est.T_target_source.allFinite()) {
-        est.status = "failed";
+        est.status = EstimateStatus::failed;
         est.reason = "the method returned a non-finite transform";
         est.T_target_source = guess;
       }
       for (const IterationLog& l : r->log) iterations.push_back({p.id, l.iteration, l.rmse, l.fitness});
     }
   } catch (const std::exception& e) {
-    est.status = "failed";
+    est.status = EstimateStatus::failed;
     est.reason = e.what();
   }
   est.runtime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -449,7 +449,7 @@ void run_methods(const RunOptions& options, const RunEvents& events) {
     write_results(c, m, r);
     fs::remove_all(journal.dir());  // the method's folder is complete: its journal is no longer needed
     std::size_t ok = 0;
-    for (const Estimate& e : r.estimates) ok += e.status == "ok";
+    for (const Estimate& e : r.estimates) ok += e.status == EstimateStatus::ok;
     message(events, m.name + ": " + std::to_string(ok) + "/" + std::to_string(r.estimates.size()) + " ok -> " +
                         (options.output / m.name).string());
   }

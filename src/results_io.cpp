@@ -22,13 +22,32 @@ std::string csv_safe(std::string text) {
 
 }  // namespace
 
+const char* status_name(EstimateStatus status) {
+  switch (status) {
+    case EstimateStatus::ok: return "ok";
+    case EstimateStatus::failed: return "failed";
+    case EstimateStatus::timeout: return "timeout";
+    case EstimateStatus::oom: return "oom";
+    case EstimateStatus::invalid_output: return "invalid_output";
+    case EstimateStatus::missing: break;
+  }
+  return "missing";
+}
+
+std::optional<EstimateStatus> parse_status(const std::string& text) {
+  for (const EstimateStatus s : {EstimateStatus::ok, EstimateStatus::failed, EstimateStatus::timeout, EstimateStatus::oom,
+                                 EstimateStatus::invalid_output})
+    if (text == status_name(s)) return s;
+  return std::nullopt;
+}
+
 void write_estimates_csv(const std::filesystem::path& path, const std::vector<Estimate>& estimates) {
   std::ostringstream out;
   out << "# estimates: t00..t23 is the row-major 3x4 of the full estimated source->target transform\n"
          "# (source-camera coordinates into target-camera coordinates), not a correction of the initial guess\n"
          "id,status,runtime_s,t00,t01,t02,t03,t10,t11,t12,t13,t20,t21,t22,t23,reason\n";
   for (const Estimate& e : estimates) {
-    std::string row = std::to_string(e.id) + "," + e.status + "," + exact_number(e.runtime_s);
+    std::string row = std::to_string(e.id) + "," + status_name(e.status) + "," + exact_number(e.runtime_s);
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) row.append(",").append(exact_number(e.T_target_source(r, c)));
     row.append(",").append(csv_safe(e.reason));
@@ -137,7 +156,7 @@ EstimatesFile read_estimates_csv(const std::filesystem::path& path) {
       continue;
     }
     auto invalid = [&](const std::string& why) {
-      e.status = "invalid_output";
+      e.status = EstimateStatus::invalid_output;
       e.reason = at + why;
       e.T_target_source = Mat4d::Constant(std::numeric_limits<double>::quiet_NaN());
     };
@@ -145,7 +164,7 @@ EstimatesFile read_estimates_csv(const std::filesystem::path& path) {
     if (cells.size() != header.size() && !short_reason) {
       invalid("expected " + std::to_string(header.size()) + " columns, got " + std::to_string(cells.size()));
     } else {
-      e.status = cells[col_status];
+      const std::optional<EstimateStatus> status = parse_status(cells[col_status]);
       if (has_reason && col_reason < cells.size()) e.reason = cells[col_reason];
       double runtime = 0;
       if (cells[col_runtime].empty()) {
@@ -155,9 +174,9 @@ EstimatesFile read_estimates_csv(const std::filesystem::path& path) {
       } else {
         e.runtime_s = runtime;
       }
-      if (e.status != "ok" && e.status != "failed" && e.status != "timeout" && e.status != "invalid_output" && e.status != "oom") {
+      if (!status) {
         invalid("unknown status '" + cells[col_status] + "' (ok|failed|timeout|oom|invalid_output)");
-      } else if (e.status == "ok") {
+      } else if ((e.status = *status) == EstimateStatus::ok) {
         for (int k = 0; k < 12; ++k) {
           double v = 0;
           const std::string& cell = cells[col_t[k]];

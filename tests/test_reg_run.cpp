@@ -43,7 +43,7 @@ TEST(RegJournal, RecordsReadBackExactlyAndOnlyAsTheirProblem) {
   EXPECT_EQ(journal.records(), 0u);
   Estimate e;
   e.id = 42;
-  e.status = "failed";
+  e.status = synthreg::EstimateStatus::failed;
   e.reason = "no correspondences, \"quoted\"";
   e.runtime_s = 0.1 + 0.2;
   e.T_target_source(0, 3) = 1e-300;

@@ -57,7 +57,7 @@ TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
   // vlp16 views are 0..2, tls 3..5: the problems with a vlp16 source.
   std::string ids;
   for (const Problem& p : read_problems_csv(ds / "problems.csv"))
-    if (p.source < 3 && p.target >= 3) ids += (ids.empty() ? "" : ",") + std::to_string(p.id);
+    if (p.source < 3 && p.target >= 3) ids.append(ids.empty() ? "" : ",").append(std::to_string(p.id));  // not "a" + b: GCC 12's false -Wrestrict
   ASSERT_FALSE(ids.empty());
   const fs::path results = dir.path() / "results";
   std::string cmd = std::string(SYNTHREG_REGRUN) + " " + ds.string() + " -m icp_p2p,icp_p2l,gicp -q -o " + results.string() +
@@ -77,7 +77,7 @@ TEST(RegSeed002, SparseVlp16OntoDenseTlsStreet) {
     const EstimatesFile est = read_estimates_csv(results / m / "estimates.csv");
     ASSERT_FALSE(est.rows.empty()) << m;
     for (const Estimate& e : est.rows) {
-      ASSERT_EQ(e.status, "ok") << m << " problem " << e.id << ": " << e.reason;
+      ASSERT_EQ(e.status, synthreg::EstimateStatus::ok) << m << " problem " << e.id << ": " << e.reason;
       const Problem& p = problems.at(e.id);
       const auto [rre, rte] = pose_error(e.T_target_source, d.T_target_source(p.source, p.target));
       ours[{m, e.id}] = {rre, rte};

@@ -387,7 +387,7 @@ TEST_F(RegevalCli, BrokenRowsAreScoredInvalidAndCounted) {
   const std::size_t n = e.size();
   e[1].T_target_source(0, 1) += 1e-4;  // small defect: repaired and flagged
   e[2].T_target_source(0, 1) += 0.2;   // large: invalid_output
-  e[4].status = "failed";
+  e[4].status = synthreg::EstimateStatus::failed;
   const fs::path m = method(results, "broken");
   write_estimates_csv(m / "estimates.csv", {e.begin(), e.end() - 5});  // the last 5 rows missing
   std::string text = read_text(m / "estimates.csv");

@@ -87,7 +87,7 @@ TEST(Regrun, EstimatesAreCloseToTruthAndDeterministic) {
       const Problem& p = chosen[i];
       const Estimate& e = est.rows[i];
       EXPECT_EQ(e.id, p.id);
-      ASSERT_EQ(e.status, "ok") << m << " problem " << p.id << ": " << e.reason;
+      ASSERT_EQ(e.status, synthreg::EstimateStatus::ok) << m << " problem " << p.id << ": " << e.reason;
       const Mat4d truth = rigid_inverse(ds.views[p.target].T_world_camera) * ds.views[p.source].T_world_camera;
       // 160×120 views with 1 mm depth quantisation: the 0.05° / 1 mm is not reached
       // here on every problem (docs/ikcp.md, measured medians ~0.02° / ~1 mm); this checks 0.1° / 3 mm.
@@ -131,7 +131,7 @@ TEST(Regrun, ColleagueMethodsRunEndToEnd) {
     for (std::size_t i = 0; i < problems.size(); ++i) {
       const Problem& p = problems[i];
       const Mat4d truth = rigid_inverse(ds.views[p.target].T_world_camera) * ds.views[p.source].T_world_camera;
-      if (est.rows[i].status == "ok" && rre_deg(est.rows[i].T_target_source, truth) < 0.5 &&
+      if (est.rows[i].status == synthreg::EstimateStatus::ok && rre_deg(est.rows[i].T_target_source, truth) < 0.5 &&
           rte_m(est.rows[i].T_target_source, truth) < 0.01)
         ++ok;
     }
@@ -155,7 +155,7 @@ TEST(Regrun, SelectionTimeoutMultiviewAndDepth) {
   ASSERT_EQ(r.code, 0) << r.out;
   est = read_estimates_csv(dir / "to" / "ikcp_k10" / "estimates.csv");
   ASSERT_EQ(est.rows.size(), 2u);
-  for (const Estimate& e : est.rows) EXPECT_EQ(e.status, "timeout");
+  for (const Estimate& e : est.rows) EXPECT_EQ(e.status, synthreg::EstimateStatus::timeout);
 
   r = regrun(dataset().string() + " --methods ikcp_k10 --param ikcp_k10.voxel_size=0.03 --param ikcp_k10.depth_sweeps=1 "
                                   "--problems 0 --multiview --refine-depth -q -o " + (dir / "mv").string(),
@@ -241,9 +241,9 @@ TEST(Regrun, BadInputGivesStatusesOrErrors) {
   ASSERT_EQ(r.code, 0) << r.out;
   const EstimatesFile est = read_estimates_csv(dir / "res" / "ikcp_k10" / "estimates.csv");
   ASSERT_EQ(est.rows.size(), problems.size());
-  EXPECT_EQ(est.rows[0].status, "failed");
+  EXPECT_EQ(est.rows[0].status, synthreg::EstimateStatus::failed);
   EXPECT_NE(est.rows[0].reason.find("does not exist"), std::string::npos) << est.rows[0].reason;
-  EXPECT_EQ(est.rows[1].status, "failed");
+  EXPECT_EQ(est.rows[1].status, synthreg::EstimateStatus::failed);
   EXPECT_NE(est.rows[1].reason.find("no valid depth"), std::string::npos) << est.rows[1].reason;
   // An existing output folder is refused without --overwrite.
   const RunResult again = regrun(broken.string() + " --methods ikcp_k10 -q -o " + (dir / "res").string(), dir.path());

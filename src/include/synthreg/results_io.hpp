@@ -4,6 +4,8 @@
 // invalid_output row with its reason, never an exception) live beside them.
 #include <cstdint>
 #include <filesystem>
+#include <optional>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -11,10 +13,26 @@
 
 namespace synthreg {
 
+/// A problem's outcome in a results file. Text only where files are read and written
+/// (status_name, parse_status).
+enum class EstimateStatus {
+  ok,
+  failed,
+  timeout,         ///< over regrun's --timeout
+  oom,             ///< out of memory (outside tools' results)
+  invalid_output,  ///< a row (or estimate) that could not be used, with the reason
+  missing,         ///< regeval: a problem without a row (never in estimates.csv)
+};
+/// "ok", "failed", "timeout", "oom", "invalid_output", "missing".
+[[nodiscard]] const char* status_name(EstimateStatus status);
+/// The status an estimates.csv row names (any but "missing"); nullopt for other text.
+[[nodiscard]] std::optional<EstimateStatus> parse_status(const std::string& text);
+inline std::ostream& operator<<(std::ostream& os, EstimateStatus s) { return os << status_name(s); }  // test messages
+
 /// One row of estimates.csv.
 struct Estimate {
   std::uint64_t id = 0;
-  std::string status = "ok";       ///< ok | failed | timeout | invalid_output
+  EstimateStatus status = EstimateStatus::ok;
   double runtime_s = 0.0;
   Mat4d T_target_source = Mat4d::Identity();  ///< the full estimate, source camera → target camera
   std::string reason;              ///< why status is not ok (written as a trailing column)

@@ -45,7 +45,7 @@ struct ProblemRow {
   std::string method, dataset, scene, sensor;
   std::uint64_t id = 0;
   std::size_t source = 0, target = 0;
-  std::string status = "missing";   ///< ok | failed | timeout | oom | invalid_output | missing
+  EstimateStatus status = EstimateStatus::missing;
   std::string reason;
   std::string format;               ///< estimates.csv | 3dmatch_log | fontana | (missing)
   double runtime_s = 0;

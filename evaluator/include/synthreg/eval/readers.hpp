@@ -36,7 +36,7 @@ struct LogPairFile {
 struct FontanaRow {
   std::uint64_t id = 0;
   Mat4d T_correction = Mat4d::Identity();
-  std::string status = "ok";  ///< ok | oom | failed (runtime_error) | invalid_output
+  EstimateStatus status = EstimateStatus::ok;  ///< ok | oom | failed (runtime_error) | invalid_output
   std::string reason;
   std::size_t line = 0;
 };
