@@ -227,3 +227,28 @@ TEST(RegRun, AnInterruptedRunResumedInProcessWritesTheSameResults) {
   ASSERT_EQ(lines.size(), 2u);
   EXPECT_TRUE(contains(lines[1], "ikcp_k1: complete in")) << lines[1];
 }
+
+TEST(RegJournal, StatusesAreTextOnlyInTheFiles) {
+  for (const EstimateStatus s : {EstimateStatus::ok, EstimateStatus::failed, EstimateStatus::timeout, EstimateStatus::oom,
+                                 EstimateStatus::invalid_output})
+    EXPECT_EQ(parse_status(status_name(s)), s) << s;
+  EXPECT_STREQ(status_name(EstimateStatus::missing), "missing");
+  EXPECT_FALSE(parse_status("missing").has_value());  // regeval's, never a row's
+  EXPECT_FALSE(parse_status("OK").has_value());
+  // A journal record with a status regrun never writes is broken: the problem is run again.
+  test::TempDir dir("reg_journal_status");
+  const Journal journal(dir / "j");
+  journal.start(nlohmann::json::object());
+  Estimate e;
+  e.id = 7;
+  e.status = EstimateStatus::timeout;
+  journal.write(0, e, {});
+  Estimate back;
+  std::vector<IterationRecord> its;
+  ASSERT_TRUE(journal.read(0, 7, back, its));
+  EXPECT_EQ(back.status, EstimateStatus::timeout);
+  std::string text = test::read_text(journal.dir() / "000000.json");
+  text.replace(text.find("\"timeout\""), 9, "\"late\"");
+  test::write_text(journal.dir() / "000000.json", text);
+  EXPECT_FALSE(journal.read(0, 7, back, its));
+}
