@@ -1,6 +1,6 @@
 #pragma once
 // What the built-in methods share besides the solver: reading their key=value parameters over
-// a preset, writing them back as JSON, and the factory of each method (for registry.cpp).
+// a preset, writing them back as JSON, and the factory of each method (for method_table.cpp).
 // Private to registration/.
 #include <functional>
 #include <memory>
