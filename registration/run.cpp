@@ -12,6 +12,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <thread>
@@ -338,14 +339,28 @@ MethodResults run_method(RunContext& c, const MethodRun& m, const Journal& journ
   if (resumed < c.problems.size() || c.options.multiview) prepared = prepare_views(c, m);
   // Problems in parallel. Each is a safe point for an interruption (Interrupted is no
   // std::exception: run_problem never records it as a failed problem), and each finished
-  // problem is journaled before it counts as done.
+  // problem is journaled before it counts as done. An interruption (or a write error) is not
+  // thrown through parallel_for: TBB's cancellation would reach the methods' own parallel loops
+  // in the problems still running, which would then end early with a wrong result ("no
+  // correspondences") and be journaled as if finished. The problems running finish; no new
+  // one starts; the first exception is rethrown after the loop.
+  std::mutex first_mutex;
+  std::exception_ptr first;
+  std::atomic<bool> stop{false};
   tbb::parallel_for(std::size_t{0}, c.problems.size(), [&](std::size_t pi) {
-    if (done[pi]) return;
-    check_interrupted();
-    run_problem(c, m, prepared, c.problems[pi], r.estimates[pi], r.iterations[pi]);
-    journal.write(pi, r.estimates[pi], r.iterations[pi]);
-    tick(c, m.name);
+    if (done[pi] || stop) return;
+    try {
+      check_interrupted();
+      run_problem(c, m, prepared, c.problems[pi], r.estimates[pi], r.iterations[pi]);
+      journal.write(pi, r.estimates[pi], r.iterations[pi]);
+      tick(c, m.name);
+    } catch (...) {
+      std::lock_guard lock(first_mutex);
+      if (!first) first = std::current_exception();
+      stop = true;
+    }
   });
+  if (first) std::rethrow_exception(first);
   check_interrupted();
   if (c.options.multiview) r.merged = run_multiview(c.dataset, c.problems, *m.method, prepared);
   check_interrupted();
