@@ -69,7 +69,7 @@ namespace synthreg::reg {
 namespace synthreg::reg {
 
 /// Preprocessing regrun applies to every view before a method's own needs (docs/regrun.md
-/// "Preprocessing"), in this order: range crop, noise filter (seed 002's CloudCompare filter),
+/// "Preprocessing"), in this order: range crop, noise filter (Barnwal et al.'s CloudCompare filter),
 /// statistical outlier removal, voxel downsampling. Zero / false = that step is off.
 struct ViewPreprocess {
   double max_range = 0.0;              ///< m; drop points farther than this from the sensor origin

@@ -31,7 +31,7 @@ inline constexpr int kFpfhBins = 33;  ///< 3 sub-histograms × 11 bins
 using Fpfh = std::array<double, kFpfhBins>;
 
 struct FpfhOptions {
-  double radius = 0.25;  ///< m; seed 003 (5 × the 0.05 m voxel, as Open3D's tutorial)
+  double radius = 0.25;  ///< m; the Comparative Evaluation thesis (5 × the 0.05 m voxel, as Open3D's tutorial)
   int max_nn = 100;      ///< nearest neighbours kept within the radius (point itself included)
   int threads = 0;       ///< 0 = all available; never changes the result
 };
@@ -51,11 +51,11 @@ struct FpfhOptions {
 /// Unit normals by PCA of the `max_nn` nearest points within `radius` (Open3D's hybrid search,
 /// the point included), facing `viewpoint`. Points with fewer than 3 such neighbours get the
 /// direction toward the viewpoint (as estimate_normals). Used by the global methods on their
-/// own downsampled copies (seed 003: radius 0.1 m = 2 × voxel, max_nn 30).
+/// own downsampled copies (the Comparative Evaluation thesis: radius 0.1 m = 2 × voxel, max_nn 30).
 void estimate_normals_radius(Cloud& cloud, double radius, int max_nn, const Vec3d& viewpoint = Vec3d::Zero(),
                              int threads = 0);
 
-/// How a global method prepares its own copy of each input cloud (seed 003, Open3D's tutorial):
+/// How a global method prepares its own copy of each input cloud (the Comparative Evaluation thesis, Open3D's tutorial):
 /// voxel downsampling, then radius normals. voxel_size <= 0 uses the input as given (it must then
 /// carry normals).
 struct FeatureCloudOptions {

@@ -1,6 +1,6 @@
 #pragma once
 // Cloud preprocessing before registration: voxel downsampling, kNN-PCA normals, GICP local
-// surface covariances, seed 002's plane-fit noise filter, statistical outlier removal and
+// surface covariances, Barnwal et al.'s plane-fit noise filter, statistical outlier removal and
 // cropping. Every function is deterministic (same input → same output, any thread count) and
 // keeps every attribute the input carries (colours, intensities, pixel indices, ...).
 #include <cstddef>
@@ -35,7 +35,7 @@ void estimate_covariances(Cloud& cloud, int k = 20, double epsilon = 1e-3);
 /// first column the normal (Open3D's GeneralizedICP does this when a cloud has normals).
 void covariances_from_normals(Cloud& cloud, double epsilon = 1e-3);
 
-/// Seed 002's CloudCompare-style noise filter (CloudCompare "Noise filter", ccFilterByValue /
+/// Barnwal et al.'s CloudCompare-style noise filter (CloudCompare "Noise filter", ccFilterByValue /
 /// CCCoreLib::CloudSamplingTools::noiseFilter): fit a least-squares plane to each point's
 /// neighbours (within `radius`, or the k nearest when radius <= 0) and drop the point if its
 /// distance to that plane exceeds the bound — relative: error · σ, σ the standard deviation of

@@ -21,7 +21,7 @@
 namespace synthreg::reg {
 
 struct RansacOptions {
-  double max_correspondence_distance = 0.15;  ///< m; inlier bound and distance checker (seed 003: 0.15 = 3 × voxel)
+  double max_correspondence_distance = 0.15;  ///< m; inlier bound and distance checker (the Comparative Evaluation thesis: 0.15 = 3 × voxel)
   bool mutual_filter = true;                  ///< keep only mutual nearest descriptors (≥ 9 of them, else all)
   double edge_length = 0.9;                   ///< similarity of sample edge lengths; 0 = checker off
   bool distance_check = true;                 ///< every sample pair within max_correspondence_distance after the fit
