@@ -948,18 +948,7 @@ void RayCaster::occluded_coherent(std::span<const WorldRay> rays, std::span<std:
           // The same float ray as the single-ray path builds.
           const RTCRay one = usable ? single_ray(rays[i].origin, rays[i].direction, rays[i].t_near, rays[i].t_far).ray
                                     : single_ray(Vec3d::Zero(), Vec3d::UnitZ(), 0.0, 0.0).ray;
-          ray16.org_x[j] = one.org_x;
-          ray16.org_y[j] = one.org_y;
-          ray16.org_z[j] = one.org_z;
-          ray16.dir_x[j] = one.dir_x;
-          ray16.dir_y[j] = one.dir_y;
-          ray16.dir_z[j] = one.dir_z;
-          ray16.tnear[j] = one.tnear;
-          ray16.tfar[j] = one.tfar;
-          ray16.time[j] = 0.f;
-          ray16.mask[j] = 0xFFFFFFFFu;
-          ray16.id[j] = static_cast<unsigned>(j);
-          ray16.flags[j] = 0;
+          set_lane(ray16, j, one);
         }
         if (any) rtcOccluded16(valid, impl.rtc, &ctx, &ray16);
         for (int j = 0; j < 16; ++j) {
