@@ -56,9 +56,8 @@ std::string disagreements(const Evaluation& ev) {
   std::string out;
   for (const auto& [key, n] : counts)
     if (n.first + n.second > 0)
-      out += "- " + cell_text(key.first) + " on " + cell_text(key.second) + ": " + std::to_string(n.first) +
-             " problems are successes but not recalled, " + std::to_string(n.second) +
-             " recalled but not successes (per_problem.csv's `success` and `recalled`)\n";
+      out += "- " + cell_text(key.first) + " on " + cell_text(key.second) + ": successes not recalled " + std::to_string(n.first) +
+             ", recalled not successes " + std::to_string(n.second) + " (per_problem.csv's `success` and `recalled`)\n";
   return out.empty() ? out : out + "\n";
 }
 

@@ -242,8 +242,8 @@ TEST(Regrun, ResultsTravelWithTheDatasetAndPartialRunsAreScoredOverWhatRan) {
   EXPECT_NE(summary.find("Success rate (%), rte < 0.6 m and rre < 10°"), std::string::npos) << summary;
   EXPECT_NE(summary.find("Registration recall (%), RMSE < 0.2 m"), std::string::npos) << summary;
   // Rows where success and recall disagree are counted beside the tables (and only then).
-  const std::string disagree = "icp_p2l on moved: " + std::to_string(success_only) + " problems are successes but not recalled, " +
-                               std::to_string(recall_only) + " recalled but not successes";
+  const std::string disagree = "icp_p2l on moved: successes not recalled " + std::to_string(success_only) +
+                               ", recalled not successes " + std::to_string(recall_only);
   EXPECT_EQ(summary.find(disagree) != std::string::npos, success_only + recall_only > 0) << summary;
 
   // regeval --problems narrows it further.
