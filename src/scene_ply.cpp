@@ -5,8 +5,10 @@
 // the same rules (scene_assimp.cpp): vertex colours are sRGB and become linear, v is flipped so
 // that v = 0 is the top texel row, one white material (what the import gave, with or without
 // vertex colours), polygons triangulated as fans (assimp ear-clips those of five corners or more:
-// the same surface for the planar convex polygons scanners write). A PLY that names a texture
-// (`comment TextureFile …`) still goes through assimp, which reads textures.
+// the same surface for the planar convex polygons scanners write). A PLY is never handed to
+// assimp: its PLY reader corrupts its heap on malformed headers (a fuzzed input in
+// fuzz/regressions/scene_ply/). So a texture a PLY names (`comment TextureFile …`) is not read:
+// the mesh keeps its coordinates and vertex colours, and a warning says so.
 #include <cmath>
 #include <limits>
 #include <string>
@@ -107,6 +109,7 @@ class PlyMeshReader {
   }
 
   void skip(const ply::Element& e) {
+    if (e.properties.empty()) return;  // records of no bytes: a count of 10^11 of them is nothing to read
     for (std::uint64_t i = 0; i < e.count; ++i) reader_.skip(e, i);
   }
 
@@ -219,12 +222,14 @@ bool names_a_texture(const ply::Header& header) {
 
 }  // namespace
 
-Scene load_ply(const std::filesystem::path& path, const LoadOptions& options) {
+Scene load_ply(const std::filesystem::path& path, const LoadOptions& /*options: only textures use them, and a PLY names none we read*/) {
   const std::string file = path.string();
   const MappedFile map(path);
   const ply::Header header = ply::parse_header(map.bytes(), file);
-  if (names_a_texture(header)) return load_with_assimp(path, options);
   Scene scene;
+  if (names_a_texture(header))
+    scene.warnings.push_back(file + ": the texture its 'TextureFile' comment names is not read (PLY textures are not supported); "
+                                    "the mesh keeps its vertex colours, or white");
   for (const std::size_t line : header.unknown_lines)
     scene.warnings.push_back(file + ": PLY header line " + std::to_string(line) + " is not a PLY keyword; skipped");
   Mesh mesh;

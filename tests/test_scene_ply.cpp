@@ -289,8 +289,10 @@ TEST(ScenePly, AssimpsTestModelsReadAsAssimpReadsThem) {
   }
 }
 
-// A PLY that names its texture (MeshLab's `comment TextureFile`) is assimp's, which reads it.
-TEST(ScenePly, ATextureFileCommentGoesThroughAssimp) {
+// A PLY that names its texture (MeshLab's `comment TextureFile`) keeps its geometry and
+// coordinates; the texture is not read (assimp's PLY reader, which read it before, is not safe on
+// malformed files), and a warning says so.
+TEST(ScenePly, ATextureFileCommentIsReportedAndTheMeshKept) {
   TempDir dir("ply_texture");
   fs::copy_file(fs::path(SYNTHREG_TEST_DATA_DIR) / "scenes" / "corners.png", dir / "tex.png");
   write_text(dir / "textured.ply",
@@ -299,7 +301,10 @@ TEST(ScenePly, ATextureFileCommentGoesThroughAssimp) {
              "end_header\n0 0 0 0 0\n1 0 0 1 0\n0 1 0 0 1\n3 0 1 2\n");
   const Scene scene = load_scene(dir / "textured.ply");
   EXPECT_EQ(scene.triangle_count(), 1u);
-  EXPECT_EQ(scene.textures.size(), load_with_assimp(dir / "textured.ply").textures.size());
+  EXPECT_TRUE(scene.textures.empty());
+  ASSERT_EQ(scene.meshes[0].uv0.size(), 3u);
+  EXPECT_FLOAT_EQ(scene.meshes[0].uv0[2].y(), 0.f);  // t = 1 is the top row
+  EXPECT_TRUE(has_warning(scene, "'TextureFile' comment names is not read"));
 }
 
 }  // namespace

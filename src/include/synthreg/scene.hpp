@@ -110,7 +110,7 @@ struct LoadOptions {
 [[nodiscard]] Scene load_gltf(const std::filesystem::path& path, const LoadOptions& options = {});
 [[nodiscard]] Scene load_with_assimp(const std::filesystem::path& path, const LoadOptions& options = {});
 /// PLY meshes (ASCII, binary little- and big-endian; any index type; polygons as fans), memory-
-/// mapped and read in one pass; a PLY that names a texture goes to load_with_assimp.
+/// mapped and read in one pass; a texture a PLY names (`comment TextureFile`) is not read (warned).
 [[nodiscard]] Scene load_ply(const std::filesystem::path& path, const LoadOptions& options = {});
 
 }  // namespace synthreg
